@@ -1,0 +1,30 @@
+# Two entry points, both self-contained on a fresh machine with Python 3.11:
+#   make run   - install into .venv, then run the main job
+#   make test  - install into .venv (with the test extra), then run the test suite
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUTDIR ?= out
+
+$(BIN)/activate:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.installed: $(BIN)/activate pyproject.toml
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $@
+
+.PHONY: install run test bench clean
+install: $(VENV)/.installed
+
+run: install
+	$(BIN)/vivo-bench material demo --plot $(OUTDIR)/materials.png
+
+test: install
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+bench: install
+	$(BIN)/python benchmarks/bench_materials.py
+
+clean:
+	rm -rf $(VENV) $(OUTDIR) build *.egg-info

@@ -1,0 +1,1 @@
+"""Per-axis controllers, gain sets, linear analysis and gain tuning."""

@@ -1,0 +1,1 @@
+"""The laboratory's procedure: plans, the plan runner, console, CLI, recording, analysis."""

@@ -1,0 +1,1 @@
+"""The emulated six-axis joint simulator (modelled on the AMTI VIVO)."""
