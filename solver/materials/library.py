@@ -155,3 +155,23 @@ def foam_pair(family: str) -> tuple[Material, Material]:
         raise MaterialError("material", family, "one of " + ", ".join(FOAM_FAMILIES))
     weak, strong = FOAM_FAMILIES[family]
     return preset(weak), preset(strong)
+
+
+def foam_to_toml(material: CrushableFoam) -> str:
+    """A crushable foam as a TOML table that `load_toml` reads back to the same material."""
+    c = material.hardening
+    lines = [
+        f'["{material.name}"]',
+        'model = "crushable_foam"',
+        f'source = "{material.source}"',
+        f"youngs_modulus_mpa = {material.youngs_modulus_pa / 1e6!r}",
+        f"poisson_ratio = {material.poisson_ratio!r}",
+        f"k = {material.k!r}",
+        f"plastic_poisson_ratio = {material.plastic_poisson_ratio!r}",
+        f"density_kg_m3 = {material.density_kg_m3!r}",
+        "hardening_plastic_strain = [" + ", ".join(repr(float(x)) for x in c.plastic_strain) + "]",
+        "hardening_stress_mpa = [" + ", ".join(repr(float(x) / 1e6) for x in c.stress_pa) + "]",
+    ]
+    if material.tension_cutoff_pa is not None:
+        lines.append(f"tension_cutoff_mpa = {material.tension_cutoff_pa / 1e6!r}")
+    return "\n".join(lines) + "\n"

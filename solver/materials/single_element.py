@@ -29,7 +29,7 @@ from .layout import NSTATE, S_EBAR, S_WP
 from .table import MaterialTable
 
 PATHS = ("uniaxial", "confined", "hydrostatic", "shear")
-_FREE_UNIAXIAL = np.array([True, True, False, False, False, False])
+UNIAXIAL_STRESS_FREE = np.array([True, True, False, False, False, False])
 _NONE_FREE = np.zeros(6, dtype=bool)
 
 
@@ -74,7 +74,7 @@ def path_history(path: str, strain: float, steps: int) -> tuple[np.ndarray, np.n
         hist[:, :3] = -t[:, None]
     else:
         hist[:, 3] = 0.5 * t
-    return hist, (_FREE_UNIAXIAL if path == "uniaxial" else _NONE_FREE)
+    return hist, (UNIAXIAL_STRESS_FREE if path == "uniaxial" else _NONE_FREE)
 
 
 class _Point:
