@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from .layout import (CRUSHABLE_FOAM, P_ALPHA, P_BETA, P_EFAIL, P_G,
@@ -167,6 +166,23 @@ def foam_update(par, ceps, csig, n, sig, deps, st, out):
 
 
 @njit(cache=True)
+def _shifted_deviator(sig, p, st, i):
+    """Component i of the deviator of sig minus the back-stress (Pa)."""
+    return sig[i] + (p if i < 3 else 0.0) - st[S_BACK + i]
+
+
+@njit(cache=True)
+def _shifted_mises(sig, st):
+    """Pressure (Pa) and von Mises norm (Pa) of the stress relative to the back-stress."""
+    p = -(sig[0] + sig[1] + sig[2]) / 3.0
+    acc = 0.0
+    for i in range(6):
+        x = _shifted_deviator(sig, p, st, i)
+        acc += x * x if i < 3 else 2.0 * x * x
+    return p, math.sqrt(1.5 * acc)
+
+
+@njit(cache=True)
 def kinematic_update(par, sig, deps, st, out):
     """Plastic-kinematic (von Mises, linear kinematic hardening, failure strain) update."""
     if st[S_FAILED] > 0.0:
@@ -176,19 +192,14 @@ def kinematic_update(par, sig, deps, st, out):
     elastic_trial(par, sig, deps, out)
     G = par[P_G]
     H = par[P_HKIN]
-    p = -(out[0] + out[1] + out[2]) / 3.0
-    xi = np.empty(6)
-    for i in range(6):
-        xi[i] = out[i] + (p if i < 3 else 0.0) - st[S_BACK + i]
-    qx = math.sqrt(1.5 * (xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2
-                          + 2.0 * (xi[3] ** 2 + xi[4] ** 2 + xi[5] ** 2)))
+    p, qx = _shifted_mises(out, st)
     f = qx - par[P_SY]
     if f <= _REL_TOL * par[P_SY]:
         return ST_ELASTIC
     dgam = f / (3.0 * G + H)
     wp = 0.0
     for i in range(6):
-        nrm = xi[i] / qx
+        nrm = _shifted_deviator(out, p, st, i) / qx
         out[i] -= 3.0 * G * dgam * nrm
         st[S_BACK + i] += H * dgam * nrm
         w = 1.0 if i < 3 else 2.0
@@ -239,11 +250,6 @@ def yield_function(kind, par, ceps, csig, n, sig, st):
         sc, _ = hardening_eval(ceps, csig, n, st[S_EBAR])
         return math.sqrt(q * q + a * a * p * p) - c * sc
     if kind == PLASTIC_KINEMATIC:
-        xi = np.empty(6)
-        for i in range(6):
-            xi[i] = sig[i] + (p if i < 3 else 0.0) - st[S_BACK + i]
-        qx = math.sqrt(1.5 * (xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2
-                              + 2.0 * (xi[3] ** 2 + xi[4] ** 2 + xi[5] ** 2)))
-        return qx - par[P_SY]
+        return _shifted_mises(sig, st)[1] - par[P_SY]
     return -1.0
 
