@@ -1,0 +1,123 @@
+"""BSJ coupling: cage tilt relative to the pushrod solved against joint friction (numba).
+
+Geometry (small rotations, second order kept for the lift of the swinging cage): the
+ball centre c is the rig's attachment point; the cage bottom centre
+b = c + (-L th_y, L th_x, -L + L (th_x^2 + th_y^2) / 2) with th = rig rotation + phi,
+phi the cage's tilt relative to the pushrod (x, y). Cage moment balance about c:
+
+    M_foam(b) + (b - c) x F_foam + tau_joint(phi) = 0      (x and y components)
+
+solved for phi by Newton (finite-difference 2x2 Jacobian, no commit while iterating).
+The rig then carries F_foam at c and the moment -tau_joint (plus the IE moment).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from solver.specimen import STATUS_FAILED, STATUS_OK
+from solver.winkler import (F_MUJ, F_PUSHROD, F_RBALL, F_STICKJ, S_JSLIP, S_PHI,
+                            foam_wrench)
+
+_TOL_NM = 1e-7
+_MAXIT = 30
+
+
+@njit(cache=True)
+def _cage_pose(pose, phi, L, cp):
+    thx = pose[3] + phi[0]
+    thy = pose[4] + phi[1]
+    cp[0] = pose[0] - L * thy
+    cp[1] = pose[1] + L * thx
+    cp[2] = pose[2] + 0.5 * L * (thx * thx + thy * thy)
+    cp[3] = thx
+    cp[4] = thy
+    cp[5] = pose[5]
+
+
+@njit(cache=True)
+def _joint_torque(fpar, state, phi, fmag, tau):
+    """Regularised Coulomb torque on the cage (N.m); returns the slipped rotations."""
+    cap = fpar[F_MUJ] * fmag * fpar[F_RBALL]
+    k = cap / fpar[F_STICKJ]
+    tx = -k * (phi[0] - state[S_JSLIP])
+    ty = -k * (phi[1] - state[S_JSLIP + 1])
+    mag = math.sqrt(tx * tx + ty * ty)
+    if mag > cap and mag > 0.0:
+        tx *= cap / mag
+        ty *= cap / mag
+    tau[0] = tx
+    tau[1] = ty
+    if k > 0.0:
+        return phi[0] + tx / k, phi[1] + ty / k
+    return phi[0], phi[1]
+
+
+@njit(cache=True)
+def _residual(fpar, cols, env, state, pose, phi, commit, wf, cp, tau, r):
+    L = fpar[F_PUSHROD]
+    _cage_pose(pose, phi, L, cp)
+    foam_wrench(fpar, cols, env, state, cp, commit, wf)
+    fmag = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2)
+    sx, sy = _joint_torque(fpar, state, phi, fmag, tau)
+    bx = cp[0] - pose[0]
+    by = cp[1] - pose[1]
+    bz = cp[2] - pose[2] - L
+    # (b - c) x F
+    r[0] = wf[3] + by * wf[2] - bz * wf[1] + tau[0]
+    r[1] = wf[4] + bz * wf[0] - bx * wf[2] + tau[1]
+    r[2] = wf[5] + bx * wf[1] - by * wf[0]
+    return sx, sy
+
+
+@njit(cache=True)
+def respond_bsj(fpar, cols, env, state, pose, wrench):
+    """Rig wrench at the ball centre for rig pose `pose`; commits the equilibrium."""
+    phi = np.array([state[S_PHI], state[S_PHI + 1]])
+    wf = np.zeros(6)
+    cp = np.zeros(6)
+    tau = np.zeros(2)
+    r = np.zeros(3)
+    r2 = np.zeros(3)
+    h = 1e-8
+    ok = False
+    for _ in range(_MAXIT):
+        _residual(fpar, cols, env, state, pose, phi, False, wf, cp, tau, r)
+        if abs(r[0]) < _TOL_NM and abs(r[1]) < _TOL_NM:
+            ok = True
+            break
+        J = np.zeros((2, 2))
+        for j in range(2):
+            phi[j] += h
+            _residual(fpar, cols, env, state, pose, phi, False, wf, cp, tau, r2)
+            phi[j] -= h
+            J[0, j] = (r2[0] - r[0]) / h
+            J[1, j] = (r2[1] - r[1]) / h
+        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        if det == 0.0 or not math.isfinite(det):
+            break
+        d0 = (J[1, 1] * r[0] - J[0, 1] * r[1]) / det
+        d1 = (-J[1, 0] * r[0] + J[0, 0] * r[1]) / det
+        # limit a Newton step to 1 mrad: the friction law is only piecewise smooth
+        step = max(abs(d0), abs(d1))
+        if step > 1e-3:
+            d0 *= 1e-3 / step
+            d1 *= 1e-3 / step
+        phi[0] -= d0
+        phi[1] -= d1
+    sx, sy = _residual(fpar, cols, env, state, pose, phi, True, wf, cp, tau, r)
+    state[S_JSLIP] = sx
+    state[S_JSLIP + 1] = sy
+    state[S_PHI] = phi[0]
+    state[S_PHI + 1] = phi[1]
+    wrench[0] = wf[0]
+    wrench[1] = wf[1]
+    wrench[2] = wf[2]
+    wrench[3] = -tau[0]
+    wrench[4] = -tau[1]
+    wrench[5] = r[2]
+    if not ok and (abs(r[0]) > 1e-3 or abs(r[1]) > 1e-3):
+        return STATUS_FAILED
+    return STATUS_OK
