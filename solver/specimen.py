@@ -15,6 +15,8 @@ Each model is one numba kernel `respond(kind, fpar, cols, env, state, pose, wren
 it every tick and the Python methods below wrap the same kernel. Status codes:
 STATUS_OK, STATUS_RESOLVE (the host should re-solve, e.g. an SPH specimen outside its
 tangent's region), STATUS_FAILED (an inner solve did not converge; the rig aborts).
+Every kernel keeps the committed cage pose (bottom-face centre, relative to its
+zero-load position on the foam surface) in state[0:6], so the rig can record it.
 """
 from __future__ import annotations
 
@@ -93,6 +95,10 @@ class CompiledSpecimen:
         self._pose[:] = p
         self._wrench[:] = w
         return w.copy()
+
+    def resolve(self) -> None:
+        """Re-equilibrate after the kernel returned STATUS_RESOLVE. The linear and
+        Winkler kernels solve every tick and never ask, so there is nothing to do."""
 
     def tangent(self, step: float = 1e-7) -> np.ndarray:
         """6x6 stiffness -dW/dpose at the committed state (central differences, no commit).

@@ -1,0 +1,84 @@
+"""Six-axis load cell: crosstalk, offset, noise, auto-zero and gravity compensation.
+
+Reading (rig axes, N and N.m, compressive VL positive):
+
+    raw  = C (W_specimen + W_gravity(pose)) + offset + noise
+    read = raw - zero - comp * (W_gravity(pose) - W_gravity(pose_at_zero))
+
+W_gravity is the weight of the fixture mass hanging below the cell (mass m, centre
+of mass r_c in the cell frame), seen in the cell frame as it tilts (small angles):
+F = (m g ry, -m g rx, -m g), M = r_c x F. Auto-zero stores the mean raw reading and
+the pose at that moment. C is the identity unless a crosstalk matrix is given.
+Arrays: `lcp[channel, LC_*]`, `lcx` (6x6 crosstalk), `lcg` = (m, rcx, rcy, rcz,
+comp on, g-reading at zero x6).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+LC_OFFSET, LC_ZERO, LC_NOISE = 0, 1, 2
+NLC = 3
+G_MASS, G_RCX, G_RCY, G_RCZ, G_COMP, G_AT_ZERO = 0, 1, 2, 3, 4, 5
+NLCG = 11
+GRAVITY_M_S2 = 9.80665
+
+
+@njit(cache=True)
+def gravity_wrench(lcg, pose, out):
+    """Weight of the fixture in the cell frame at `pose` (small rotations)."""
+    mg = lcg[G_MASS] * GRAVITY_M_S2
+    fx = mg * pose[4]
+    fy = -mg * pose[3]
+    fz = -mg
+    rx, ry, rz = lcg[G_RCX], lcg[G_RCY], lcg[G_RCZ]
+    out[0] = fx
+    out[1] = fy
+    out[2] = fz
+    out[3] = ry * fz - rz * fy
+    out[4] = rz * fx - rx * fz
+    out[5] = rx * fy - ry * fx
+
+
+@njit(cache=True)
+def read(lcp, lcx, lcg, w_spec, pose, noisy, gw, out):
+    """Load-cell reading into `out` (6); `gw` is scratch for the gravity wrench."""
+    gravity_wrench(lcg, pose, gw)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += lcx[i, j] * (w_spec[j] + gw[j])
+        acc += lcp[i, LC_OFFSET] - lcp[i, LC_ZERO]
+        if noisy:
+            acc += lcp[i, LC_NOISE] * np.random.standard_normal()
+        if lcg[G_COMP] != 0.0:
+            acc -= gw[i] - lcg[G_AT_ZERO + i]
+        out[i] = acc
+
+
+def arrays(offset, noise, crosstalk=None, mass_kg=0.0, com_m=(0.0, 0.0, 0.0),
+           compensate=True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lcp, lcx, lcg) arrays of a load cell, SI."""
+    lcp = np.zeros((6, NLC))
+    lcp[:, LC_OFFSET] = offset
+    lcp[:, LC_NOISE] = noise
+    lcx = np.eye(6) if crosstalk is None else np.array(crosstalk, dtype=float)
+    lcg = np.zeros(NLCG)
+    lcg[G_MASS] = mass_kg
+    lcg[G_RCX:G_RCZ + 1] = com_m
+    lcg[G_COMP] = 1.0 if compensate else 0.0
+    return lcp, lcx, lcg
+
+
+def auto_zero(lcp, lcx, lcg, w_spec, pose) -> None:
+    """Zero the cell at the current (noise-free mean) reading and remember the pose."""
+    lcp[:, LC_ZERO] = 0.0
+    gw = np.zeros(6)
+    out = np.zeros(6)
+    comp = lcg[G_COMP]
+    lcg[G_COMP] = 0.0
+    read(lcp, lcx, lcg, np.asarray(w_spec, float), np.asarray(pose, float), False, gw, out)
+    lcg[G_COMP] = comp
+    lcp[:, LC_ZERO] = out
+    gravity_wrench(lcg, np.asarray(pose, float), gw)
+    lcg[G_AT_ZERO:G_AT_ZERO + 6] = gw

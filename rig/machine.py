@@ -1,0 +1,201 @@
+"""The emulated rig's state and its segment runner (the host side of the tick loop).
+
+A `Machine` owns the axis arrays, controller states, load cell, gains, event
+monitors and the specimen's kernel arrays, and runs one plan segment at a time
+through the compiled tick loop (rig/tick_loop.py). Mode switches and gain changes
+are bumpless: the controller state is preset so the servo command does not jump.
+Everything a person or program does goes through rig/commands.py, which validates
+and then calls this class.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.gains import GainSet
+from controllers.pid import NPID, PID_V, bumpless
+from rig.acquisition import Acquisition
+from rig.axes import CAPACITY, DISPLACEMENT, FORCE
+from rig.clock import Clock
+from rig.config import RigConfig
+from rig.errors import RigError
+from rig.event_monitor import EXIT_RESOLVE, monitor_array
+from rig.loadcell import arrays as loadcell_arrays
+from rig.loadcell import auto_zero
+from rig.servo import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
+                       AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, encoder)
+from rig.tick_loop import (NREC, NSEG, SG_DT, SG_MAXTICKS, SG_NOISE, SG_OSC_COUNT,
+                           SG_OSC_RATIO, SG_OSC_WIN, SG_SEED, SG_SETTLE_AXIS, SG_SETTLE_TICKS,
+                           SG_SETTLE_TOL, SG_SPEEDUP, SG_T0, SG_TAU0, SG_WFEND, run_segment)
+from rig.waveform import Waveform, hold, pack
+
+
+@dataclass
+class SegmentResult:
+    label: str
+    raw: np.ndarray            # (n, NREC) at the tick
+    recorded: np.ndarray       # (m, NREC) filtered, at the record rate
+    exit_code: int
+    detail: int
+    ticks: int
+    wall_s: float
+
+
+class Machine:
+    def __init__(self, config: RigConfig, specimen, gains: GainSet, fixture: str,
+                 clock: Clock | None = None):
+        self.config = config
+        self.specimen = specimen
+        self.fixture = fixture
+        self.clock = clock or Clock(config.tick_s)
+        self.gains = gains
+        self.ax = np.zeros((6, NAX))
+        self.ax[:, AX_WN] = config.wn_rad_s
+        self.ax[:, AX_ZETA] = config.damping
+        self.ax[:, AX_VMAX] = config.vmax
+        self.ax[:, AX_AMAX] = config.amax
+        self.ax[:, AX_ENC] = config.encoder
+        self.ax[:, AX_TRAVEL] = config.travel
+        self.ax[:, AX_CAP] = CAPACITY
+        self.ax[:, AX_OSC] = config.osc_threshold * CAPACITY
+        self.ax[:, AX_VLIG] = config.virtual_ligament_stiffness if config.virtual_ligaments else 0.0
+        self.pst = np.zeros((6, NPID))
+        fx = config.fixtures[fixture]
+        self.lcp, self.lcx, self.lcg = loadcell_arrays(config.lc_offset, config.lc_noise,
+                                                       config.crosstalk, fx.mass_kg, fx.com_m,
+                                                       config.gravity_compensation)
+        self.acq = Acquisition(self.clock.tick_s, config.filter_hz, config.filter_order,
+                               config.record_rate_hz, NREC)
+        self.monitors: list = []
+        self.setpoint = np.zeros(6)
+        self.wspec = np.zeros(6)
+        self.load = np.zeros(6)
+        self.rig_time_s = 0.0
+        self.segments = 0
+        self.zeroed = False
+        self.estopped = False
+        self.specimen.reset()
+        self.wspec[:] = self.specimen.respond(np.zeros(6))
+
+    # -------------------------------------------------------------- state
+    def modes(self) -> np.ndarray:
+        return self.ax[:, AX_MODE].astype(int)
+
+    def pose_rel(self) -> np.ndarray:
+        """Encoder pose relative to the reference (m, rad)."""
+        return np.array([encoder(self.ax, a) for a in range(6)]) - self.ax[:, AX_REF]
+
+    def cage_pose(self) -> np.ndarray:
+        return self.specimen.arrays[:6].copy()
+
+    # -------------------------------------------------------------- switching
+    def set_mode(self, a: int, mode: int, setpoint: float | None = None) -> None:
+        """Switch axis a bumplessly; the new setpoint defaults to the current feedback."""
+        rel = self.pose_rel()[a]
+        y = self.load[a] if mode == FORCE else rel
+        r = y if setpoint is None else float(setpoint)
+        g = self.gains.table[mode, a]
+        if mode == FORCE:
+            self.ax[a, AX_UREF] = self.ax[a, AX_U]
+            bumpless(g, self.pst[a], r, y, 0.0)
+        else:
+            bumpless(g, self.pst[a], r, y, self.ax[a, AX_U] - self.ax[a, AX_REF])
+        self.ax[a, AX_MODE] = float(mode)
+        self.setpoint[a] = r
+
+    def set_gains(self, gains: GainSet) -> None:
+        """New gains without a bump: keep each axis's present output."""
+        self.gains = gains
+        for a in range(6):
+            m = int(self.ax[a, AX_MODE])
+            y = self.load[a] if m == FORCE else self.pose_rel()[a]
+            bumpless(gains.table[m, a], self.pst[a], self.setpoint[a], y, self.pst[a, PID_V])
+
+    def set_reference(self) -> None:
+        """The current encoder pose becomes the reference (displacement setpoints kept)."""
+        old = self.pose_rel()
+        self.ax[:, AX_REF] = [encoder(self.ax, a) for a in range(6)]
+        for a in range(6):
+            if int(self.ax[a, AX_MODE]) == DISPLACEMENT:
+                self.setpoint[a] = self.setpoint[a] - old[a]
+                bumpless(self.gains.table[0, a], self.pst[a], self.setpoint[a], 0.0,
+                         self.ax[a, AX_U] - self.ax[a, AX_REF])
+
+    def auto_zero(self) -> None:
+        auto_zero(self.lcp, self.lcx, self.lcg, self.wspec, self.ax[:, AX_X].copy())
+        self.load[:] = 0.0
+        self.zeroed = True
+
+    def hold_all(self) -> None:
+        """Stop and hold: every axis in displacement control at its present pose."""
+        for a in range(6):
+            self.set_mode(a, DISPLACEMENT)
+
+    def set_monitors(self, monitors) -> None:
+        self.monitors = list(monitors)
+
+    # -------------------------------------------------------------- running
+    def _seg_array(self, wf_end: float, max_rig_s: float, settle) -> np.ndarray:
+        c = self.config
+        seg = np.zeros(NSEG)
+        seg[SG_DT] = self.clock.tick_s
+        seg[SG_SPEEDUP] = self.clock.speedup
+        seg[SG_T0] = self.rig_time_s
+        seg[SG_MAXTICKS] = self.clock.ticks(max_rig_s)
+        seg[SG_WFEND] = wf_end
+        seg[SG_SETTLE_AXIS] = -1 if settle is None else settle[0]
+        seg[SG_SETTLE_TOL] = 0.0 if settle is None else settle[1]
+        seg[SG_SETTLE_TICKS] = 0 if settle is None else self.clock.ticks(settle[2])
+        seg[SG_SEED] = (c.noise_seed + 7919 * self.segments) % (2 ** 31)
+        seg[SG_NOISE] = 1.0 if np.any(c.lc_noise > 0) else 0.0
+        seg[SG_OSC_WIN] = self.clock.ticks(c.osc_window_s)
+        seg[SG_OSC_RATIO] = c.osc_growth
+        seg[SG_OSC_COUNT] = c.osc_windows
+        return seg
+
+    def run(self, label: str, waveforms: dict[int, Waveform], settle=None,
+            settle_max_rig_s: float = 0.0) -> SegmentResult:
+        """Run one segment: axis -> waveform (others hold their setpoint).
+
+        The segment lasts the longest waveform (waveform time) plus, with
+        `settle = (axis, tolerance, hold_rig_s)`, until that axis's error stays
+        within tolerance for hold_rig_s (at most `settle_max_rig_s` more)."""
+        if self.estopped:
+            raise RigError("rig", "emergency-stopped", "reset the emergency stop first")
+        wfs = [waveforms.get(a, hold(self.setpoint[a])) for a in range(6)]
+        wf_end = max(w.duration_s for w in wfs)
+        max_rig = wf_end / self.clock.speedup + self.clock.tick_s + settle_max_rig_s
+        seg = self._seg_array(wf_end, max_rig, settle)
+        wt, wv, wn = pack(wfs)
+        n = int(seg[SG_MAXTICKS])
+        rec = np.zeros((n, NREC))
+        mon = monitor_array(self.monitors)
+        sp = self.specimen
+        t0 = time.perf_counter()
+        done = 0
+        while True:
+            ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
+                                              wn, self.lcp, self.lcx, self.lcg, mon, sp.kind,
+                                              sp.fpar, sp.cols, sp.env, sp.arrays, self.wspec,
+                                              rec[done:])
+            done += ticks
+            if code != EXIT_RESOLVE or done >= n:
+                break
+            # the specimen asked to re-solve (e.g. SPH leaving its tangent's region);
+            # the waveforms resume where they stopped
+            sp.resolve()
+            seg[SG_T0] = self.rig_time_s + done * self.clock.tick_s
+            seg[SG_TAU0] = done * self.clock.tick_s * self.clock.speedup
+            seg[SG_MAXTICKS] = n - done
+        wall = time.perf_counter() - t0
+        raw = rec[:done]
+        self.segments += 1
+        self.rig_time_s += done * self.clock.tick_s
+        if done:
+            self.load[:] = raw[-1, 1:7]
+        for a in range(6):
+            self.setpoint[a] = wfs[a].value_at(wf_end)
+        recorded = self.acq.process(raw)
+        return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall)

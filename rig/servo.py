@@ -1,0 +1,42 @@
+"""Position servo per axis: a second-order drive with velocity and acceleration limits,
+and its encoder (numba kernels over the axis array).
+
+    a = wn^2 (u - x) - 2 zeta wn v,  |a| <= a_max,  |v| <= v_max   (semi-implicit Euler)
+
+u is the servo command, x the actual position (m or rad). The encoder reads x
+quantised to its resolution. Axis-array layout `ax[axis, AX_*]` is shared with the
+tick loop; defaults (rig.toml, [servo]) are assumptions for a benchtop simulator:
+20 Hz natural frequency, damping 0.7.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+AX_X, AX_V, AX_U, AX_WN, AX_ZETA, AX_VMAX, AX_AMAX, AX_ENC = 0, 1, 2, 3, 4, 5, 6, 7
+AX_TRAVEL, AX_CAP, AX_REF, AX_UREF, AX_MODE = 8, 9, 10, 11, 12
+AX_EPEAK, AX_EPREV, AX_GROW, AX_CROSS, AX_ESIGN, AX_OSC = 13, 14, 15, 16, 17, 18
+AX_VLIG = 19        # virtual-ligament stiffness (N/m, N.m/rad); 0 = off
+NAX = 20
+
+
+@njit(cache=True)
+def servo_step(ax, a, dt):
+    """Advance axis `a` of the axis array by one tick dt (s)."""
+    wn = ax[a, AX_WN]
+    acc = wn * wn * (ax[a, AX_U] - ax[a, AX_X]) - 2.0 * ax[a, AX_ZETA] * wn * ax[a, AX_V]
+    amax = ax[a, AX_AMAX]
+    acc = min(max(acc, -amax), amax)
+    v = ax[a, AX_V] + acc * dt
+    vmax = ax[a, AX_VMAX]
+    v = min(max(v, -vmax), vmax)
+    ax[a, AX_V] = v
+    ax[a, AX_X] += v * dt
+
+
+@njit(cache=True)
+def encoder(ax, a):
+    """Encoder reading (m or rad) of axis `a`: position quantised to the resolution."""
+    res = ax[a, AX_ENC]
+    return math.floor(ax[a, AX_X] / res + 0.5) * res

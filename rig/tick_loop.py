@@ -1,0 +1,154 @@
+"""The compiled tick loop: one plan segment at the control tick, in numba.
+
+Each tick (DESIGN.md, "Time model"): read the load cell and encoders, run each
+axis's controller for its mode, advance the servos, ask the specimen for its
+reaction at the new pose (its compiled kernel, solver/kernel.py), check the event
+monitors and the built-in guards, and sample the raw DAQ channels. The loop returns
+to Python only at the segment's end, on an event, or when the specimen asks for a
+re-solve.
+
+Segment array `seg[SG_*]`: tick (s), speedup, rig time at start (s), the most ticks,
+waveform end (waveform s), waveform time at start (s), settle axis (-1: none) / tolerance / ticks, noise seed,
+noise on, oscillation window (ticks) / growth ratio / windows. Raw record rows:
+(rig time s, loads 6, encoder pose relative to the reference 6, setpoints 6, the
+specimen's committed cage pose 6 = its state[0:6], see solver/specimen.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from controllers.gains import NGAIN
+from controllers.pid import pid_step
+from rig.event_monitor import (EXIT_CAPACITY, EXIT_DONE, EXIT_MONITOR, EXIT_RESOLVE,
+                               EXIT_SPECIMEN, EXIT_TIMEOUT, EXIT_TRAVEL, EXIT_UNSTABLE,
+                               MON_ACT, MON_CH, MON_HI, MON_LO)
+from rig.loadcell import read
+from rig.servo import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
+                       AX_OSC, AX_REF, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
+                       servo_step)
+from solver.kernel import respond
+from solver.specimen import STATUS_FAILED, STATUS_RESOLVE
+
+SG_DT, SG_SPEEDUP, SG_T0, SG_MAXTICKS, SG_WFEND = 0, 1, 2, 3, 4
+SG_SETTLE_AXIS, SG_SETTLE_TOL, SG_SETTLE_TICKS, SG_SEED, SG_NOISE = 5, 6, 7, 8, 9
+SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0 = 10, 11, 12, 13
+NSEG = 14
+NREC = 25
+_ = NGAIN, MON_ACT
+
+
+@njit(cache=True)
+def _waveform(wt, wv, wn, wi, a, tau):
+    """Value of axis a's table at waveform time tau; wi[a] caches the segment index."""
+    n = wn[a]
+    if n == 1 or tau <= wt[a, 0]:
+        return wv[a, 0]
+    if tau >= wt[a, n - 1]:
+        return wv[a, n - 1]
+    j = wi[a]
+    while j < n - 2 and wt[a, j + 1] <= tau:
+        j += 1
+    wi[a] = j
+    f = (tau - wt[a, j]) / (wt[a, j + 1] - wt[a, j])
+    return wv[a, j] + f * (wv[a, j + 1] - wv[a, j])
+
+
+@njit(cache=True)
+def _oscillating(ax, a, e, win_end, ratio, count):
+    """Growing-oscillation detector of a force-controlled axis: the error's peak in a
+    window must cross zero and grow by `ratio` for `count` windows past AX_OSC."""
+    ae = abs(e)
+    if ae > ax[a, AX_EPEAK]:
+        ax[a, AX_EPEAK] = ae
+    s = 1.0 if e > 0.25 * ax[a, AX_OSC] else (-1.0 if e < -0.25 * ax[a, AX_OSC] else 0.0)
+    if s != 0.0:
+        if ax[a, AX_ESIGN] != 0.0 and s != ax[a, AX_ESIGN]:
+            ax[a, AX_CROSS] += 1.0
+        ax[a, AX_ESIGN] = s
+    if not win_end:
+        return False
+    peak = ax[a, AX_EPEAK]
+    growing = ax[a, AX_CROSS] >= 2.0 and peak > ax[a, AX_OSC] and peak > ratio * ax[a, AX_EPREV]
+    ax[a, AX_GROW] = ax[a, AX_GROW] + 1.0 if growing else 0.0
+    ax[a, AX_EPREV] = peak
+    ax[a, AX_EPEAK] = 0.0
+    ax[a, AX_CROSS] = 0.0
+    return ax[a, AX_GROW] >= count
+
+
+@njit(cache=True)
+def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
+                kind, fpar, cols, env, sstate, wspec, rec):
+    """Run ticks until the segment ends or an event; returns (ticks, exit code, detail)."""
+    dt = seg[SG_DT]
+    speed = seg[SG_SPEEDUP]
+    nmax = int(seg[SG_MAXTICKS])
+    settle_axis = int(seg[SG_SETTLE_AXIS])
+    settle_need = int(seg[SG_SETTLE_TICKS])
+    win = int(seg[SG_OSC_WIN])
+    noisy = seg[SG_NOISE] != 0.0
+    np.random.seed(int(seg[SG_SEED]))
+    wi = np.zeros(6, dtype=np.int64)
+    load = np.zeros(6)
+    gw = np.zeros(6)
+    pose = np.zeros(6)
+    rel = np.zeros(6)
+    r = np.zeros(6)
+    err = np.zeros(6)
+    fb = np.zeros(18)
+    settled = 0
+    for i in range(nmax):
+        tau = seg[SG_TAU0] + speed * (i * dt)
+        for a in range(6):
+            pose[a] = ax[a, AX_X]
+        read(lcp, lcx, lcg, wspec, pose, noisy, gw, load)
+        win_end = win > 0 and (i + 1) % win == 0
+        for a in range(6):
+            rel[a] = encoder(ax, a) - ax[a, AX_REF]
+            r[a] = _waveform(wt, wv, wn, wi, a, tau)
+            if ax[a, AX_MODE] == 1.0:
+                # virtual ligament: a spring on the axis seen by the force loop
+                y = load[a] - ax[a, AX_VLIG] * rel[a]
+                err[a] = r[a] - y
+                v = pid_step(gains[1, a], pst[a], r[a], y, dt)
+                ax[a, AX_U] = ax[a, AX_UREF] - v
+                if _oscillating(ax, a, err[a], win_end, seg[SG_OSC_RATIO], seg[SG_OSC_COUNT]):
+                    return i + 1, EXIT_UNSTABLE, a
+            else:
+                err[a] = r[a] - rel[a]
+                v = pid_step(gains[0, a], pst[a], r[a], rel[a], dt)
+                ax[a, AX_U] = ax[a, AX_REF] + v
+            servo_step(ax, a, dt)
+            pose[a] = ax[a, AX_X]
+        status = respond(kind, fpar, cols, env, sstate, pose, wspec)
+        row = rec[i]
+        row[0] = seg[SG_T0] + (i + 1) * dt
+        for a in range(6):
+            row[1 + a] = load[a]
+            row[7 + a] = rel[a]
+            row[13 + a] = r[a]
+            row[19 + a] = sstate[a]
+            fb[a] = load[a]
+            fb[6 + a] = rel[a]
+            fb[12 + a] = err[a]
+        if status == STATUS_FAILED:
+            return i + 1, EXIT_SPECIMEN, -1
+        for a in range(6):
+            if abs(load[a]) > ax[a, AX_CAP]:
+                return i + 1, EXIT_CAPACITY, a
+            if abs(ax[a, AX_X]) > ax[a, AX_TRAVEL]:
+                return i + 1, EXIT_TRAVEL, a
+        for k in range(mon.shape[0]):
+            val = fb[int(mon[k, MON_CH])]
+            if val < mon[k, MON_LO] or val > mon[k, MON_HI]:
+                return i + 1, EXIT_MONITOR, k
+        if status == STATUS_RESOLVE:
+            return i + 1, EXIT_RESOLVE, -1
+        if tau >= seg[SG_WFEND]:
+            if settle_axis < 0:
+                return i + 1, EXIT_DONE, -1
+            settled = settled + 1 if abs(err[settle_axis]) <= seg[SG_SETTLE_TOL] else 0
+            if settled >= settle_need:
+                return i + 1, EXIT_DONE, -1
+    return nmax, EXIT_TIMEOUT, -1
