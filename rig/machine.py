@@ -21,7 +21,7 @@ from rig.axes import CAPACITY, DISPLACEMENT, FORCE
 from rig.clock import Clock
 from rig.config import RigConfig
 from rig.errors import RigError
-from rig.event_monitor import EXIT_RESOLVE, monitor_array
+from rig.event_monitor import EXIT_RESOLVE, EXIT_TIMEOUT, monitor_array
 from rig.loadcell import arrays as loadcell_arrays
 from rig.loadcell import auto_zero
 from rig.servo import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
@@ -30,6 +30,9 @@ from rig.tick_loop import (NREC, NSEG, SG_DT, SG_MAXTICKS, SG_NOISE, SG_OSC_COUN
                            SG_OSC_RATIO, SG_OSC_WIN, SG_SEED, SG_SETTLE_AXIS, SG_SETTLE_TICKS,
                            SG_SETTLE_TOL, SG_SPEEDUP, SG_T0, SG_TAU0, SG_WFEND, run_segment)
 from rig.waveform import Waveform, hold, pack
+
+#: The tick loop returns to Python at least this often (rig s) to stream data.
+CHUNK_RIG_S = 5.0
 
 
 @dataclass
@@ -156,12 +159,14 @@ class Machine:
         return seg
 
     def run(self, label: str, waveforms: dict[int, Waveform], settle=None,
-            settle_max_rig_s: float = 0.0) -> SegmentResult:
+            settle_max_rig_s: float = 0.0, on_chunk=None) -> SegmentResult:
         """Run one segment: axis -> waveform (others hold their setpoint).
 
         The segment lasts the longest waveform (waveform time) plus, with
         `settle = (axis, tolerance, hold_rig_s)`, until that axis's error stays
-        within tolerance for hold_rig_s (at most `settle_max_rig_s` more)."""
+        within tolerance for hold_rig_s (at most `settle_max_rig_s` more). The
+        compiled loop comes back every CHUNK_RIG_S of rig time so `on_chunk(raw,
+        recorded)` can stream the data (the recorder flushes it)."""
         if self.estopped:
             raise RigError("rig", "emergency-stopped", "reset the emergency stop first")
         wfs = [waveforms.get(a, hold(self.setpoint[a])) for a in range(6)]
@@ -170,25 +175,31 @@ class Machine:
         seg = self._seg_array(wf_end, max_rig, settle)
         wt, wv, wn = pack(wfs)
         n = int(seg[SG_MAXTICKS])
+        chunk = self.clock.ticks(CHUNK_RIG_S)
         rec = np.zeros((n, NREC))
         mon = monitor_array(self.monitors)
         sp = self.specimen
         t0 = time.perf_counter()
-        done = 0
-        while True:
+        done, code, detail, blocks = 0, EXIT_TIMEOUT, -1, []
+        while done < n:
+            seg[SG_T0] = self.rig_time_s + done * self.clock.tick_s
+            seg[SG_TAU0] = done * self.clock.tick_s * self.clock.speedup
+            seg[SG_MAXTICKS] = min(chunk, n - done)
+            seg[SG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
             ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
                                               wn, self.lcp, self.lcx, self.lcg, mon, sp.kind,
                                               sp.fpar, sp.cols, sp.env, sp.arrays, self.wspec,
                                               rec[done:])
+            block = rec[done:done + ticks]
             done += ticks
-            if code != EXIT_RESOLVE or done >= n:
+            blocks.append(self.acq.process(block))
+            if on_chunk is not None:
+                on_chunk(block, blocks[-1])
+            if code == EXIT_RESOLVE:
+                # the specimen asked to re-solve (e.g. SPH leaving its tangent's region)
+                sp.resolve()
+            elif code != EXIT_TIMEOUT:
                 break
-            # the specimen asked to re-solve (e.g. SPH leaving its tangent's region);
-            # the waveforms resume where they stopped
-            sp.resolve()
-            seg[SG_T0] = self.rig_time_s + done * self.clock.tick_s
-            seg[SG_TAU0] = done * self.clock.tick_s * self.clock.speedup
-            seg[SG_MAXTICKS] = n - done
         wall = time.perf_counter() - t0
         raw = rec[:done]
         self.segments += 1
@@ -196,6 +207,6 @@ class Machine:
         if done:
             self.load[:] = raw[-1, 1:7]
         for a in range(6):
-            self.setpoint[a] = wfs[a].value_at(wf_end)
-        recorded = self.acq.process(raw)
+            self.setpoint[a] = wfs[a].value_at(min(wf_end, seg[SG_TAU0] + ticks * self.clock.tick_s * self.clock.speedup))
+        recorded = np.vstack(blocks) if blocks else np.zeros((0, NREC))
         return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall)

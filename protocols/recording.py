@@ -1,0 +1,112 @@
+"""HDF5 recording (h5py): one file per run, flushed as it goes.
+
+Layout:
+- root attributes: `metadata` (JSON of the start document: plan, setup, specimen,
+  material, gains, versions, config, sample ID) and the main fields as plain
+  attributes; `exit_status`, `reason` once the run stops;
+- `raw` (n, 25) float32 at the control tick and `recorded` (m, 25) float64 after the
+  50 Hz low-pass at the record rate; column names in the `columns` attribute, SI
+  units (rig/tick_loop.py);
+- `steps`, `events`: JSON strings, one per step / event;
+- `snapshots/<label>/...`: specimen state (cage pose, column fields).
+
+The file is flushed after every data block and document, so a run killed at any
+moment keeps everything up to the last flush. It is written with
+libver=('v110', 'latest') so the HDF5 1.10 command-line tools (h5ls, h5dump) read
+it. A path another run in this process is recording is refused (RecordingError)
+and that run keeps its file; an existing file is only replaced with overwrite=True.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from protocols.errors import RecordingError
+
+_ACTIVE: set[str] = set()
+_STR = h5py.string_dtype()
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return repr(o)
+
+
+def to_json(d) -> str:
+    return json.dumps(d, default=_json_default)
+
+
+class HDF5Recorder:
+    """Subscriber writing a run's documents to one HDF5 file."""
+
+    def __init__(self, path: str | Path, overwrite: bool = False):
+        self.path = Path(path).resolve()
+        key = str(self.path)
+        if key in _ACTIVE:
+            raise RecordingError("out", str(path), "a file no other run is recording")
+        if self.path.exists() and not overwrite:
+            raise RecordingError("out", str(path), "a new file (or overwrite=True / --overwrite)")
+        if not self.path.parent.is_dir():
+            raise RecordingError("out", str(path), "a path in an existing directory")
+        self.overwrite = overwrite
+        self.f = None
+
+    def __call__(self, name: str, doc: dict) -> None:
+        if name == "start":
+            self._open(doc)
+        elif self.f is None:
+            return
+        elif name == "samples":
+            self._append("raw", doc["raw"].astype(np.float32))
+            self._append("recorded", doc["recorded"])
+        elif name in ("step", "event"):
+            self._append(name + "s", np.array([to_json(doc)], dtype=object))
+        elif name == "snapshot":
+            g = self.f.require_group("snapshots").create_group(doc["label"])
+            for k, v in doc.items():
+                if isinstance(v, np.ndarray):
+                    g.create_dataset(k, data=v)
+                else:
+                    g.attrs[k] = v if isinstance(v, (int, float, str)) else to_json(v)
+        elif name == "stop":
+            self.f.attrs["exit_status"] = doc["exit_status"]
+            self.f.attrs["reason"] = doc["reason"]
+            self.close()
+            return
+        self.f.flush()
+
+    def _open(self, doc: dict) -> None:
+        _ACTIVE.add(str(self.path))
+        self.f = h5py.File(self.path, "w", libver=("v110", "latest"))
+        self.f.attrs["metadata"] = to_json(doc)
+        for k in ("uid", "setup", "material", "sample_id", "plan"):
+            if k in doc:
+                self.f.attrs[k] = str(doc[k])
+        self.f.attrs["specimen"] = str(doc.get("specimen", {}).get("name", ""))
+        from protocols.run_engine import COLUMNS
+        for name, dtype, chunk in (("raw", np.float32, 4096), ("recorded", np.float64, 256)):
+            ds = self.f.create_dataset(name, shape=(0, len(COLUMNS)), maxshape=(None, len(COLUMNS)),
+                                       dtype=dtype, chunks=(chunk, len(COLUMNS)))
+            ds.attrs["columns"] = list(COLUMNS)
+            ds.attrs["units"] = "SI: s, N, N.m, m, rad"
+        for name in ("steps", "events"):
+            self.f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=_STR, chunks=(64,))
+        self.f.flush()
+
+    def _append(self, name: str, rows: np.ndarray) -> None:
+        ds = self.f[name]
+        n = ds.shape[0]
+        ds.resize(n + len(rows), axis=0)
+        ds[n:] = rows
+
+    def close(self) -> None:
+        if self.f is not None:
+            self.f.close()
+            self.f = None
+            _ACTIVE.discard(str(self.path))

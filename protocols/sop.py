@@ -1,0 +1,71 @@
+"""Run a standard operating procedure end to end: the one call the CLI makes.
+
+`run_sop("fc" | "bsj", ...)` builds the rig through the command API, runs the plan
+with a Collector (and an HDF5Recorder when `out` is given) subscribed, and returns
+the summary of the CLI contract (edge units labelled). `compare()` runs both setups
+on the same specimen and material.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from protocols.analysis import Collector, summarize
+from protocols.plans import PLANS, check_parameters, sample_id
+from protocols.errors import PlanError
+from protocols.recording import HDF5Recorder
+from rig.commands import RigCommands
+from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
+
+
+def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Issa",
+            gains=None, speedup: float = 1.0, out=None, overwrite: bool = False,
+            tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
+            cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
+            sample: str | None = None, subscribers=(), rig_options: dict | None = None,
+            engine_hook=None) -> dict:
+    """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py)."""
+    from protocols.run_engine import RunEngine
+    if setup not in PLANS:
+        raise PlanError("setup", setup, " | ".join(PLANS))
+    sid = sample or sample_id()
+    check_parameters(setup, peak_n, preload_n, cycle_hz, stop_mm, sid)
+    recorder = HDF5Recorder(out, overwrite) if out is not None else None
+    rig = RigCommands.create(setup=setup, specimen=specimen, material=material, gains=gains,
+                             speedup=speedup, tick_s=tick_s, **(rig_options or {}))
+    col = Collector()
+    subs = [col] + ([recorder] if recorder else []) + list(subscribers)
+    engine = RunEngine(rig, subs)
+    if engine_hook is not None:
+        engine_hook(engine)
+    plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,
+                        sample=sid)
+    t0 = time.perf_counter()
+    try:
+        engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})
+    finally:
+        if recorder is not None:
+            recorder.close()
+    wall = time.perf_counter() - t0
+    spec = rig.m.specimen
+    ref = col.snapshots.get("reference", {}).get("cage_pose")
+    weak_side = getattr(getattr(spec, "params", None), "weak_side", -1)
+    summary = {"setup": setup, "specimen": specimen, "material": material}
+    summary.update(summarize(col, weak_side, None if ref is None else np.asarray(ref)))
+    sim = rig.m.rig_time_s
+    summary.update(exit_status=engine.exit_status, sim_s=sim, wall_s=wall,
+                   realtime_factor=sim / wall if wall > 0 else float("inf"),
+                   out=None if out is None else str(out), sample_id=sid,
+                   speedup=rig.m.clock.speedup, tick_s=rig.m.clock.tick_s)
+    return summary
+
+
+def compare(**kw) -> dict[str, dict]:
+    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary}."""
+    out = kw.pop("out", None)
+    res = {}
+    for setup in ("fc", "bsj"):
+        path = None if out is None else f"{out}-{setup}.h5"
+        res[setup] = run_sop(setup, out=path, **kw)
+    return res

@@ -1,0 +1,204 @@
+"""The one rig command API: every action a person or program takes on the rig.
+
+Mode, setpoint, jog, gains, auto-zero, reference, monitors, switches, start of a
+plan step and emergency stop all go through `RigCommands`, which validates first
+(RigError / GainError / SpecimenError: field, value, allowed) and only then touches
+the machine, so nothing moves on bad input. The CLI uses it now; a console and a
+CAN node later drive the same methods.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from controllers import gains as gainsets
+from controllers.gains import GainSet
+from rig.axes import AXES, CAPACITY, DISPLACEMENT, FORCE, MODES, axis_index, mode_index
+from rig.clock import Clock
+from rig.config import COORDINATES, RigConfig, load_config
+from rig.errors import RigError
+from rig.event_monitor import Monitor
+from rig.fixtures import coupling
+from rig.machine import Machine, SegmentResult
+from rig.servo import AX_VLIG
+from rig.waveform import Waveform, move
+from solver.factory import make as make_specimen
+
+
+class RigCommands:
+    """Validated commands on one emulated rig with its mounted specimen."""
+
+    def __init__(self, machine: Machine, setup: str, material: str, specimen_name: str):
+        self.m = machine
+        self.setup = setup
+        self.material = material
+        self.specimen_name = specimen_name
+        self.coordinates = machine.config.coordinates
+        self.log: list[tuple] = []
+
+    @classmethod
+    def create(cls, setup: str = "fc", specimen: str = "winkler", material: str = "CF-Issa",
+               gains: str | Path | GainSet | None = None, speedup: float = 1.0,
+               tick_s: float | None = None, config: RigConfig | None = None,
+               pushrod_length_m: float | None = None, joint_friction: float | None = None,
+               astm_pushrod: bool = False, materials=None,
+               winkler_overrides: dict | None = None) -> "RigCommands":
+        """A rig with the `setup` fixture (fc | bsj) and a fresh specimen mounted."""
+        cfg = config or load_config()
+        if cfg.ilc:
+            raise RigError("switches.ilc", True, "false (this rig has no ILC learner; the SOP runs with ILC off)")
+        fx = coupling(setup, cfg, pushrod_length_m, joint_friction, astm=astm_pushrod)
+        clock = Clock(cfg.tick_s if tick_s is None else tick_s, speedup)
+        gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)
+        spec = make_specimen(specimen, material, fx, materials, winkler_overrides)
+        return cls(Machine(cfg, spec, gs, setup, clock), setup, material, specimen)
+
+    # ------------------------------------------------------------------ helpers
+    def _guard(self) -> None:
+        if self.m.estopped:
+            raise RigError("rig", "emergency-stopped", "reset_emergency_stop() first")
+
+    def _check_setpoint(self, a: int, mode: int, value) -> float:
+        v = float(value) if isinstance(value, (int, float)) else math.nan
+        if mode == FORCE:
+            if not math.isfinite(v) or abs(v) > CAPACITY[a]:
+                raise RigError(f"setpoint.{AXES[a]}", value,
+                               f"|load| <= {CAPACITY[a]:g} (capacity of {AXES[a]})")
+        elif not math.isfinite(v) or abs(v) > self.m.config.travel[a]:
+            raise RigError(f"setpoint.{AXES[a]}", value,
+                           f"|position| <= {self.m.config.travel[a]:g} (travel of {AXES[a]})")
+        return v
+
+    # ------------------------------------------------------------------ commands
+    def set_mode(self, axis: str, mode: str, setpoint: float | None = None) -> None:
+        a, m = axis_index(axis), mode_index(mode)
+        self._guard()
+        if setpoint is not None:
+            setpoint = self._check_setpoint(a, m, setpoint)
+        self.m.set_mode(a, m, setpoint)
+        self.log.append(("set_mode", AXES[a], mode, setpoint))
+
+    def set_setpoint(self, axis: str, value: float) -> None:
+        a = axis_index(axis)
+        self._guard()
+        self.m.setpoint[a] = self._check_setpoint(a, int(self.m.modes()[a]), value)
+        self.log.append(("set_setpoint", AXES[a], value))
+
+    def jog(self, axis: str, delta: float, duration_s: float = 1.0) -> SegmentResult:
+        """Move one displacement-controlled axis by `delta` (m or rad) over duration_s."""
+        a = axis_index(axis)
+        self._guard()
+        if self.m.modes()[a] != DISPLACEMENT:
+            raise RigError(f"mode.{AXES[a]}", MODES[self.m.modes()[a]], "displacement (to jog)")
+        start = self.m.setpoint[a]
+        end = self._check_setpoint(a, DISPLACEMENT, start + float(delta))
+        self.log.append(("jog", AXES[a], delta))
+        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)})
+
+    def set_gains(self, gains: str | Path | GainSet) -> None:
+        gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)
+        self.m.set_gains(gs)
+        self.log.append(("set_gains", gs.name))
+
+    def set_gain(self, mode: str, axis: str, key: str, value: float) -> None:
+        a = axis_index(axis)
+        self.m.set_gains(self.m.gains.with_gain(mode, gainsets.AXIS_ORDER[a], key, value))
+        self.log.append(("set_gain", mode, AXES[a], key, value))
+
+    def auto_zero(self) -> None:
+        self._guard()
+        self.m.auto_zero()
+        self.log.append(("auto_zero",))
+
+    def set_reference(self) -> None:
+        self._guard()
+        self.m.set_reference()
+        self.log.append(("set_reference",))
+
+    def set_monitors(self, monitors) -> None:
+        self.m.set_monitors([mon.validated() for mon in monitors])
+        self.log.append(("set_monitors", [mon.label for mon in monitors]))
+
+    def add_monitor(self, monitor: Monitor) -> None:
+        self.set_monitors(self.m.monitors + [monitor])
+
+    def set_switch(self, name: str, value) -> None:
+        """virtual_ligaments (bool), ilc (only false), coordinates (cartesian | grood_suntay)."""
+        c = self.m.config
+        if name == "virtual_ligaments" and isinstance(value, bool):
+            self.m.ax[:, AX_VLIG] = c.virtual_ligament_stiffness if value else 0.0
+        elif name == "ilc" and value is False:
+            pass
+        elif name == "coordinates" and value in COORDINATES:
+            self.coordinates = value
+        else:
+            allowed = {"virtual_ligaments": "true | false", "ilc": "false (no ILC learner)",
+                       "coordinates": " | ".join(COORDINATES)}
+            raise RigError(f"switch.{name}", value, allowed.get(name, " | ".join(allowed)))
+        self.log.append(("set_switch", name, value))
+
+    def start_step(self, name: str, waveforms: dict[str, Waveform], settle=None,
+                   settle_max_s: float = 0.0, on_chunk=None) -> SegmentResult:
+        """Run one plan step: {axis: waveform} (setpoints in each axis's mode units);
+        `settle = (axis, tolerance, hold_s)` extends it until that axis has settled."""
+        self._guard()
+        wf = {}
+        modes = self.m.modes()
+        for ax_name, w in waveforms.items():
+            a = axis_index(ax_name)
+            for v in (min(w.values), max(w.values)):
+                self._check_setpoint(a, int(modes[a]), v)
+            wf[a] = w
+        if settle is not None:
+            settle = (axis_index(settle[0]), float(settle[1]), float(settle[2]))
+        self.log.append(("start_step", name))
+        return self.m.run(name, wf, settle, settle_max_s, on_chunk)
+
+    def emergency_stop(self) -> None:
+        """Hold every axis where it is in displacement control and refuse motion."""
+        self.m.hold_all()
+        self.m.estopped = True
+        self.log.append(("emergency_stop",))
+
+    def reset_emergency_stop(self) -> None:
+        self.m.estopped = False
+        self.log.append(("reset_emergency_stop",))
+
+    def hold_all(self) -> None:
+        self.m.hold_all()
+        self.log.append(("hold_all",))
+
+    def set_speedup(self, speedup: float) -> None:
+        self.m.clock = Clock(self.m.clock.tick_s, speedup)
+        self.log.append(("set_speedup", speedup))
+
+    # ------------------------------------------------------------------ state
+    def status(self) -> dict:
+        m = self.m
+        return {"setup": self.setup, "specimen": self.specimen_name, "material": self.material,
+                "rig_time_s": m.rig_time_s, "modes": {AXES[a]: MODES[v] for a, v in enumerate(m.modes())},
+                "load": dict(zip(AXES, m.load.tolist())),
+                "pose_rel": dict(zip(AXES, m.pose_rel().tolist())),
+                "cage_pose": dict(zip(AXES, m.cage_pose().tolist())),
+                "zeroed": m.zeroed, "estopped": m.estopped, "gains": m.gains.name,
+                "speedup": m.clock.speedup, "tick_s": m.clock.tick_s}
+
+    @property
+    def zeroed(self) -> bool:
+        return self.m.zeroed
+
+    def specimen_snapshot(self) -> dict:
+        st = self.m.specimen.state()
+        d = {"cage_pose": st.cage_pose, "wrench": st.wrench}
+        d.update(st.fields)
+        return d
+
+    def describe(self) -> dict:
+        return {"setup": self.setup, "specimen": self.m.specimen.describe(),
+                "gains": self.m.gains.to_dict(), "tick_s": self.m.clock.tick_s,
+                "speedup": self.m.clock.speedup, "coordinates": self.coordinates,
+                "fixture": {k: v for k, v in vars(self.m.config.fixtures[self.setup]).items()},
+                "virtual_ligaments": bool(np.any(self.m.ax[:, AX_VLIG] != 0)), "ilc": False}
+
