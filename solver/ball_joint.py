@@ -21,7 +21,9 @@ from solver.specimen import STATUS_FAILED, STATUS_OK
 from solver.winkler import (F_MUJ, F_PUSHROD, F_RBALL, F_STICKJ, S_JSLIP, S_PHI,
                             foam_wrench)
 
-_TOL_NM = 1e-7
+_TOL_REL = 1e-9      # converged when |residual| < _TOL_REL * max(1, |F| L) N.m
+_FAIL_NM = 1e-3      # failed when |residual| > max(_FAIL_NM, _FAIL_REL |F| L) N.m
+_FAIL_REL = 1e-6
 _MAXIT = 30
 
 
@@ -82,10 +84,20 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
     r = np.zeros(3)
     r2 = np.zeros(3)
     h = 1e-8
+    L = fpar[F_PUSHROD]
     ok = False
+    best = np.array([phi[0], phi[1]])
+    best_r = math.inf
     for _ in range(_MAXIT):
         _residual(fpar, cols, env, state, pose, phi, False, wf, cp, tau, r)
-        if abs(r[0]) < _TOL_NM and abs(r[1]) < _TOL_NM:
+        scale = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2) * L
+        if max(abs(r[0]), abs(r[1])) < best_r:
+            best_r = max(abs(r[0]), abs(r[1]))
+            best[0] = phi[0]
+            best[1] = phi[1]
+        if wf[2] <= 0.0 or (abs(r[0]) < _TOL_REL * max(1.0, scale)
+                            and abs(r[1]) < _TOL_REL * max(1.0, scale)):
+            # out of contact nothing acts on the cage: its tilt stays where it was
             ok = True
             break
         J = np.zeros((2, 2))
@@ -107,6 +119,10 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
             d1 *= 1e-3 / step
         phi[0] -= d0
         phi[1] -= d1
+    if not ok:
+        # Newton wandered on the kinks of the friction laws: keep the best iterate
+        phi[0] = best[0]
+        phi[1] = best[1]
     sx, sy = _residual(fpar, cols, env, state, pose, phi, True, wf, cp, tau, r)
     state[S_JSLIP] = sx
     state[S_JSLIP + 1] = sy
@@ -118,6 +134,8 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
     wrench[3] = -tau[0]
     wrench[4] = -tau[1]
     wrench[5] = r[2]
-    if not ok and (abs(r[0]) > 1e-3 or abs(r[1]) > 1e-3):
+    scale = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2) * L
+    limit = max(_FAIL_NM, _FAIL_REL * scale)
+    if not ok and (abs(r[0]) > limit or abs(r[1]) > limit):
         return STATUS_FAILED
     return STATUS_OK
