@@ -87,7 +87,8 @@ class RigCommands:
         self.log.append(("set_setpoint", AXES[a], value))
 
     def jog(self, axis: str, delta: float, duration_s: float = 1.0) -> SegmentResult:
-        """Move one displacement-controlled axis by `delta` (m or rad) over duration_s."""
+        """Move one displacement-controlled axis by `delta` (m or rad) over duration_s
+        (waveform time), then wait until it is within 10 encoder counts (0.05 s)."""
         a = axis_index(axis)
         self._guard()
         if self.m.modes()[a] != DISPLACEMENT:
@@ -95,7 +96,8 @@ class RigCommands:
         start = self.m.setpoint[a]
         end = self._check_setpoint(a, DISPLACEMENT, start + float(delta))
         self.log.append(("jog", AXES[a], delta))
-        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)})
+        settle = (a, 10.0 * self.m.config.encoder[a], 0.05)
+        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0)
 
     def set_gains(self, gains: str | Path | GainSet) -> None:
         gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)

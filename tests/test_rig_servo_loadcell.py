@@ -1,0 +1,67 @@
+"""Position servo, encoder and load cell."""
+import math
+
+import numpy as np
+import pytest
+
+from rig.loadcell import GRAVITY_M_S2, arrays, auto_zero, read
+from rig.servo import (AX_AMAX, AX_ENC, AX_U, AX_V, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX,
+                       encoder, servo_step)
+
+
+def axis(wn=2 * math.pi * 20, zeta=0.7, vmax=1.0, amax=1e3):
+    ax = np.zeros((1, NAX))
+    ax[0, [AX_WN, AX_ZETA, AX_VMAX, AX_AMAX, AX_ENC]] = wn, zeta, vmax, amax, 1e-7
+    return ax
+
+
+def step_response(ax, u, n, dt=1e-5):
+    ax[0, AX_U] = u
+    out = np.empty(n)
+    for i in range(n):
+        servo_step(ax, 0, dt)
+        out[i] = ax[0, AX_X]
+    return out
+
+
+def test_second_order_overshoot_matches_damping():
+    """zeta = 0.7: overshoot exp(-pi zeta / sqrt(1 - zeta^2)) = 4.6 %."""
+    x = step_response(axis(), 1e-4, 20000)
+    expect = math.exp(-math.pi * 0.7 / math.sqrt(1 - 0.49))
+    assert x.max() / 1e-4 - 1 == pytest.approx(expect, abs=2e-3)
+    assert x[-1] == pytest.approx(1e-4, rel=1e-3)
+
+
+def test_velocity_limit_caps_a_large_step():
+    ax = axis(vmax=0.01)
+    step_response(ax, 0.01, 20000)
+    x = step_response(ax, 0.05, 100000)
+    assert np.max(np.abs(np.diff(x))) / 1e-5 <= 0.01 * (1 + 1e-9)
+    assert abs(ax[0, AX_V]) <= 0.01
+
+
+def test_encoder_quantises_to_its_resolution():
+    ax = axis()
+    ax[0, AX_X] = 1.234567e-4
+    assert encoder(ax, 0) == pytest.approx(1.235e-4, abs=1e-12)
+
+
+def test_auto_zero_noise_and_gravity_compensation():
+    offset = np.array([3.0, -2.0, 6.0, 0.05, -0.04, 0.02])
+    noise = np.array([0.15, 0.15, 0.3, 0.004, 0.004, 0.002])
+    m, com = 0.5, (0.0, 0.0, 0.03)
+    out, gw = np.zeros(6), np.zeros(6)
+    for comp in (True, False):
+        lcp, lcx, lcg = arrays(offset, noise, None, m, com, comp)
+        auto_zero(lcp, lcx, lcg, np.zeros(6), np.zeros(6))
+        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), False, gw, out)
+        assert out == pytest.approx(np.zeros(6), abs=1e-12)
+        tilt = np.array([0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
+        read(lcp, lcx, lcg, np.zeros(6), tilt, False, gw, out)
+        # FE tilt 0.1 rad: the weight shows as Fx = m g ry unless compensated
+        assert out[0] == pytest.approx(0.0 if comp else m * GRAVITY_M_S2 * 0.1, abs=1e-9)
+    np.random.seed(3)
+    samples = np.array([read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, out) or out.copy()
+                        for _ in range(20000)])
+    # 20000 samples: the sample sd is within ~1.5 % (3 sigma) of the set noise
+    assert samples.std(axis=0) == pytest.approx(noise, rel=0.03)
