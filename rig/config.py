@@ -57,6 +57,7 @@ class RigConfig:
     osc_growth: float
     osc_windows: int
     osc_threshold: float
+    osc_sustained_windows: int
     raw: dict = field(default_factory=dict, compare=False)
 
 
@@ -170,4 +171,5 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
         osc_growth=_num(t, "guards", "oscillation_growth", 1.0, 100.0),
         osc_windows=int(_num(t, "guards", "oscillation_windows", 1, 100)),
         osc_threshold=_num(t, "guards", "oscillation_threshold", 1e-6, 1.0),
+        osc_sustained_windows=int(_num(t, "guards", "oscillation_sustained_windows", 1, 10000)),
         raw=t)

@@ -27,7 +27,7 @@ from rig.loadcell import auto_zero
 from rig.servo import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
                        AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, encoder)
 from rig.tick_loop import (NREC, NSEG, SG_DT, SG_MAXTICKS, SG_NOISE, SG_OSC_COUNT,
-                           SG_OSC_RATIO, SG_OSC_WIN, SG_SEED, SG_SETTLE_AXIS, SG_SETTLE_TICKS,
+                           SG_OSC_RATIO, SG_OSC_SUST, SG_OSC_WIN, SG_SEED, SG_SETTLE_AXIS, SG_SETTLE_TICKS,
                            SG_SETTLE_TOL, SG_SPEEDUP, SG_T0, SG_TAU0, SG_WFEND, run_segment)
 from rig.waveform import Waveform, hold, pack
 
@@ -156,6 +156,7 @@ class Machine:
         seg[SG_OSC_WIN] = self.clock.ticks(c.osc_window_s)
         seg[SG_OSC_RATIO] = c.osc_growth
         seg[SG_OSC_COUNT] = c.osc_windows
+        seg[SG_OSC_SUST] = c.osc_sustained_windows
         return seg
 
     def run(self, label: str, waveforms: dict[int, Waveform], settle=None,

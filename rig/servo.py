@@ -18,7 +18,8 @@ AX_X, AX_V, AX_U, AX_WN, AX_ZETA, AX_VMAX, AX_AMAX, AX_ENC = 0, 1, 2, 3, 4, 5, 6
 AX_TRAVEL, AX_CAP, AX_REF, AX_UREF, AX_MODE = 8, 9, 10, 11, 12
 AX_EPEAK, AX_EPREV, AX_GROW, AX_CROSS, AX_ESIGN, AX_OSC = 13, 14, 15, 16, 17, 18
 AX_VLIG = 19        # virtual-ligament stiffness (N/m, N.m/rad); 0 = off
-NAX = 20
+AX_SUST = 20        # windows of sustained oscillation
+NAX = 21
 
 
 @njit(cache=True)

@@ -9,7 +9,8 @@ re-solve.
 
 Segment array `seg[SG_*]`: tick (s), speedup, rig time at start (s), the most ticks,
 waveform end (waveform s), waveform time at start (s), settle axis (-1: none) / tolerance / ticks, noise seed,
-noise on, oscillation window (ticks) / growth ratio / windows. Raw record rows:
+noise on, oscillation window (ticks) / growth ratio / growing windows /
+sustained windows. Raw record rows:
 (rig time s, loads 6, encoder pose relative to the reference 6, setpoints 6, the
 specimen's committed cage pose 6 = its state[0:6], see solver/specimen.py).
 """
@@ -25,15 +26,15 @@ from rig.event_monitor import (EXIT_CAPACITY, EXIT_DONE, EXIT_MONITOR, EXIT_RESO
                                MON_ACT, MON_CH, MON_HI, MON_LO)
 from rig.loadcell import read
 from rig.servo import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
-                       AX_OSC, AX_REF, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
+                       AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
                        servo_step)
 from solver.kernel import respond
 from solver.specimen import STATUS_FAILED, STATUS_RESOLVE
 
 SG_DT, SG_SPEEDUP, SG_T0, SG_MAXTICKS, SG_WFEND = 0, 1, 2, 3, 4
 SG_SETTLE_AXIS, SG_SETTLE_TOL, SG_SETTLE_TICKS, SG_SEED, SG_NOISE = 5, 6, 7, 8, 9
-SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0 = 10, 11, 12, 13
-NSEG = 14
+SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0, SG_OSC_SUST = 10, 11, 12, 13, 14
+NSEG = 15
 NREC = 25
 _ = NGAIN, MON_ACT
 
@@ -55,9 +56,12 @@ def _waveform(wt, wv, wn, wi, a, tau):
 
 
 @njit(cache=True)
-def _oscillating(ax, a, e, win_end, ratio, count):
-    """Growing-oscillation detector of a force-controlled axis: the error's peak in a
-    window must cross zero and grow by `ratio` for `count` windows past AX_OSC."""
+def _oscillating(ax, a, e, win_end, ratio, count, sustained):
+    """Oscillation detector of a force-controlled axis. A window oscillates when the
+    error crosses zero (with a band of a quarter of the threshold AX_OSC) and its peak
+    passes AX_OSC; unstable when the peak grows by `ratio` for `count` windows in a
+    row (growing oscillation), or does not decay (>= 0.7 of the last) for `sustained`
+    windows (a limit cycle, e.g. bouncing off the specimen)."""
     ae = abs(e)
     if ae > ax[a, AX_EPEAK]:
         ax[a, AX_EPEAK] = ae
@@ -69,12 +73,14 @@ def _oscillating(ax, a, e, win_end, ratio, count):
     if not win_end:
         return False
     peak = ax[a, AX_EPEAK]
-    growing = ax[a, AX_CROSS] >= 2.0 and peak > ax[a, AX_OSC] and peak > ratio * ax[a, AX_EPREV]
+    osc = ax[a, AX_CROSS] >= 2.0 and peak > ax[a, AX_OSC]
+    growing = osc and peak > ratio * ax[a, AX_EPREV]
     ax[a, AX_GROW] = ax[a, AX_GROW] + 1.0 if growing else 0.0
+    ax[a, AX_SUST] = ax[a, AX_SUST] + 1.0 if osc and peak >= 0.7 * ax[a, AX_EPREV] else 0.0
     ax[a, AX_EPREV] = peak
     ax[a, AX_EPEAK] = 0.0
     ax[a, AX_CROSS] = 0.0
-    return ax[a, AX_GROW] >= count
+    return ax[a, AX_GROW] >= count or ax[a, AX_SUST] >= sustained
 
 
 @njit(cache=True)
@@ -98,6 +104,7 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
     err = np.zeros(6)
     fb = np.zeros(18)
     settled = 0
+    unstable = -1
     for i in range(nmax):
         tau = seg[SG_TAU0] + speed * (i * dt)
         for a in range(6):
@@ -113,8 +120,9 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 err[a] = r[a] - y
                 v = pid_step(gains[1, a], pst[a], r[a], y, dt)
                 ax[a, AX_U] = ax[a, AX_UREF] - v
-                if _oscillating(ax, a, err[a], win_end, seg[SG_OSC_RATIO], seg[SG_OSC_COUNT]):
-                    return i + 1, EXIT_UNSTABLE, a
+                if _oscillating(ax, a, err[a], win_end, seg[SG_OSC_RATIO], seg[SG_OSC_COUNT],
+                                seg[SG_OSC_SUST]):
+                    unstable = a
             else:
                 err[a] = r[a] - rel[a]
                 v = pid_step(gains[0, a], pst[a], r[a], rel[a], dt)
@@ -132,6 +140,8 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
             fb[a] = load[a]
             fb[6 + a] = rel[a]
             fb[12 + a] = err[a]
+        if unstable >= 0:
+            return i + 1, EXIT_UNSTABLE, unstable
         if status == STATUS_FAILED:
             return i + 1, EXIT_SPECIMEN, -1
         for a in range(6):
