@@ -3,17 +3,20 @@
 Layout:
 - root attributes: `metadata` (JSON of the start document: plan, setup, specimen,
   material, gains, versions, config, sample ID) and the main fields as plain
-  attributes; `exit_status`, `reason` once the run stops;
+  attributes, all written before the run starts;
 - `raw` (n, 25) float32 at the control tick and `recorded` (m, 25) float64 after the
   50 Hz low-pass at the record rate; column names in the `columns` attribute, SI
   units (rig/tick_loop.py);
-- `steps`, `events`: JSON strings, one per step / event;
-- `snapshots/<label>/...`: specimen state (cage pose, column fields).
+- `steps`, `events`, `snapshots`, `status`: JSON strings, one per step / event /
+  specimen snapshot (cage pose, column fields) / stop (exit status and reason);
+  `snapshot_cage_pose` (k, 6) the snapshots' cage poses.
 
-The file is flushed after every data block and document, so a run killed at any
-moment keeps everything up to the last flush. It is written with
-libver=('v110', 'latest') so the HDF5 1.10 command-line tools (h5ls, h5dump) read
-it. A path another run in this process is recording is refused (RecordingError)
+Everything is created up front and the file is then switched to SWMR mode
+(single writer, multiple readers), so the writer only appends and flushes after
+every data block and document: a run killed at any moment keeps everything up to
+the last flush, and the file opens with `h5py.File(path, "r", swmr=True)` (or after
+`h5clear -s`). A completed file opens normally. Written with libver=('v110',
+'latest') so the HDF5 1.10 command-line tools (h5ls, h5dump) read it. A path another run in this process is recording is refused (RecordingError)
 and that run keeps its file; an existing file is only replaced with overwrite=True.
 """
 from __future__ import annotations
@@ -68,15 +71,11 @@ class HDF5Recorder:
         elif name in ("step", "event"):
             self._append(name + "s", np.array([to_json(doc)], dtype=object))
         elif name == "snapshot":
-            g = self.f.require_group("snapshots").create_group(doc["label"])
-            for k, v in doc.items():
-                if isinstance(v, np.ndarray):
-                    g.create_dataset(k, data=v)
-                else:
-                    g.attrs[k] = v if isinstance(v, (int, float, str)) else to_json(v)
+            self._append("snapshots", np.array([to_json(doc)], dtype=object))
+            self._append("snapshot_cage_pose", np.asarray(doc["cage_pose"], float)[None, :])
         elif name == "stop":
-            self.f.attrs["exit_status"] = doc["exit_status"]
-            self.f.attrs["reason"] = doc["reason"]
+            self._append("status", np.array([to_json(doc)], dtype=object))
+            self.f.flush()
             self.close()
             return
         self.f.flush()
@@ -95,8 +94,11 @@ class HDF5Recorder:
                                        dtype=dtype, chunks=(chunk, len(COLUMNS)))
             ds.attrs["columns"] = list(COLUMNS)
             ds.attrs["units"] = "SI: s, N, N.m, m, rad"
-        for name in ("steps", "events"):
+        for name in ("steps", "events", "snapshots", "status"):
             self.f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=_STR, chunks=(64,))
+        self.f.create_dataset("snapshot_cage_pose", shape=(0, 6), maxshape=(None, 6),
+                              dtype=np.float64, chunks=(16, 6))
+        self.f.swmr_mode = True
         self.f.flush()
 
     def _append(self, name: str, rows: np.ndarray) -> None:
@@ -110,3 +112,19 @@ class HDF5Recorder:
             self.f.close()
             self.f = None
             _ACTIVE.discard(str(self.path))
+
+
+def open_run(path: str | Path) -> h5py.File:
+    """Open a run file read-only; SWMR read so a killed run's file opens as well."""
+    return h5py.File(path, "r", swmr=True)
+
+
+def run_status(f: h5py.File) -> dict:
+    """The stop document of an open run file ({} when the run never stopped)."""
+    rows = f["status"].asstr()[:]
+    return json.loads(rows[-1]) if len(rows) else {}
+
+
+def documents(f: h5py.File, name: str) -> list[dict]:
+    """The JSON documents of `steps`, `events` or `snapshots`."""
+    return [json.loads(x) for x in f[name].asstr()[:]]

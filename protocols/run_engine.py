@@ -112,8 +112,10 @@ class RunEngine:
         return self.resume()
 
     def abort(self, reason: str = "aborted by request") -> None:
+        """Stop now: a running step ends at its next data chunk, the rig holds its pose."""
         if self.state in ("done", "idle"):
             return
+        self.rig.request_stop()
         self.rig.hold_all()
         self._finish("aborted", reason)
 
@@ -185,7 +187,7 @@ class RunEngine:
                                   "columns": COLUMNS})
 
         res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"], chunk)
-        if res.exit_code in (EXIT_DONE,):
+        if res.exit_code == EXIT_DONE or self.state == "done":
             return
         self._event(res, name)
 

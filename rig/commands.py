@@ -159,10 +159,17 @@ class RigCommands:
         return self.m.run(name, wf, settle, settle_max_s, on_chunk)
 
     def emergency_stop(self) -> None:
-        """Hold every axis where it is in displacement control and refuse motion."""
+        """Hold every axis where it is in displacement control and refuse motion (a
+        running step ends at its next data chunk)."""
+        self.m.stop_requested = True
         self.m.hold_all()
         self.m.estopped = True
         self.log.append(("emergency_stop",))
+
+    def request_stop(self) -> None:
+        """End the running plan step at the next data chunk (the rig then holds)."""
+        self.m.stop_requested = True
+        self.log.append(("request_stop",))
 
     def reset_emergency_stop(self) -> None:
         self.m.estopped = False

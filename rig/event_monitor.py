@@ -31,11 +31,12 @@ MON_CH, MON_LO, MON_HI, MON_ACT = 0, 1, 2, 3
 # tick-loop exit codes
 EXIT_DONE, EXIT_MONITOR, EXIT_CAPACITY, EXIT_TRAVEL = 0, 1, 2, 3
 EXIT_UNSTABLE, EXIT_SPECIMEN, EXIT_RESOLVE, EXIT_TIMEOUT = 4, 5, 6, 7
+EXIT_STOP_REQUEST = 8      # host side: a stop was requested between chunks
 EXIT_NAMES = ("done", "monitor", "capacity", "travel", "unstable", "specimen_failed",
-              "specimen_resolve", "settle_timeout")
+              "specimen_resolve", "settle_timeout", "stop_request")
 #: Action the runner takes for each exit of the tick loop.
 EXIT_ACTION = {EXIT_CAPACITY: "abort", EXIT_TRAVEL: "abort", EXIT_UNSTABLE: "abort",
-               EXIT_SPECIMEN: "abort"}
+               EXIT_SPECIMEN: "abort", EXIT_STOP_REQUEST: "abort"}
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from rig.axes import CAPACITY, DISPLACEMENT, FORCE
 from rig.clock import Clock
 from rig.config import RigConfig
 from rig.errors import RigError
-from rig.event_monitor import EXIT_RESOLVE, EXIT_TIMEOUT, monitor_array
+from rig.event_monitor import EXIT_RESOLVE, EXIT_STOP_REQUEST, EXIT_TIMEOUT, monitor_array
 from rig.loadcell import arrays as loadcell_arrays
 from rig.loadcell import auto_zero
 from rig.servo import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
@@ -79,6 +79,7 @@ class Machine:
         self.segments = 0
         self.zeroed = False
         self.estopped = False
+        self.stop_requested = False
         self.specimen.reset()
         self.wspec[:] = self.specimen.respond(np.zeros(6))
 
@@ -170,6 +171,7 @@ class Machine:
         recorded)` can stream the data (the recorder flushes it)."""
         if self.estopped:
             raise RigError("rig", "emergency-stopped", "reset the emergency stop first")
+        self.stop_requested = False
         wfs = [waveforms.get(a, hold(self.setpoint[a])) for a in range(6)]
         wf_end = max(w.duration_s for w in wfs)
         max_rig = wf_end / self.clock.speedup + self.clock.tick_s + settle_max_rig_s
@@ -196,6 +198,9 @@ class Machine:
             blocks.append(self.acq.process(block))
             if on_chunk is not None:
                 on_chunk(block, blocks[-1])
+            if self.stop_requested and code in (EXIT_TIMEOUT, EXIT_RESOLVE):
+                code, detail = EXIT_STOP_REQUEST, -1
+                break
             if code == EXIT_RESOLVE:
                 # the specimen asked to re-solve (e.g. SPH leaving its tangent's region)
                 sp.resolve()

@@ -1,0 +1,32 @@
+"""The CLI contract: `vivo-bench run fc|bsj ... --json` and `vivo-bench compare`."""
+import json
+
+from protocols.cli import main
+
+KEYS = {"setup", "specimen", "material", "peak_force_n", "axial_subsidence_mm", "rotation_deg",
+        "max_rotation_deg", "offaxis_max", "events", "sim_s", "wall_s", "realtime_factor", "out"}
+
+
+def test_run_json_prints_the_contract(capsys, tmp_path):
+    out = tmp_path / "bsj.h5"
+    assert main(["run", "bsj", "--speedup", "100", "--json", "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(s)
+    assert set(s["offaxis_max"]) == {"fx_n", "fy_n", "mx_nm", "my_nm", "mz_nm"}
+    assert s["setup"] == "bsj" and s["out"] == str(out) and out.exists()
+    assert abs(s["peak_force_n"] - 4000.0) < 2.0
+    assert s["realtime_factor"] == s["sim_s"] / s["wall_s"]
+
+
+def test_compare_prints_fc_and_bsj_side_by_side(capsys):
+    assert main(["compare", "--speedup", "100", "--specimen", "linear"]) == 0
+    text = capsys.readouterr().out
+    header = [line for line in text.splitlines() if "FC" in line and "BSJ" in line]
+    assert header and "axial subsidence (mm)" in text and "specimen linear" in text
+
+
+def test_bad_input_exits_2_with_a_named_error(capsys):
+    assert main(["run", "fc", "--preload-n", "5000"]) == 2
+    assert "preload_n" in capsys.readouterr().err
+    assert main(["run", "fc", "--speedup", "0"]) == 2
+    assert "speedup" in capsys.readouterr().err

@@ -1,0 +1,94 @@
+"""FC and BSJ SOP runs on the default reduced specimen: the behaviour the lab sees."""
+import json
+
+import numpy as np
+import pytest
+
+from protocols.run_engine import COLUMNS
+from rig_runs import sop
+
+C = {n: i for i, n in enumerate(COLUMNS)}
+PEAK = 4000.0
+
+
+def ramp_rows(col):
+    return np.vstack(col.blocks["ramp"])
+
+
+def test_fc_vl_follows_the_ramp_to_4kn():
+    s, col = sop("fc")
+    assert s["exit_status"] == "success" and s["events"] == []
+    # the peak hold settles VL within its 2 N band
+    assert s["peak_force_n"] == pytest.approx(PEAK, abs=2.0)
+    rec = ramp_rows(col)
+    err = np.abs(rec[:, C["setpoint_SI"]] - rec[:, C["load_Fz_n"]])
+    # integral force loop: ramp lag = rate / (ki k) ~ 1 N in the elastic part; the
+    # yield transitions (stiffness drops) open it briefly, never to 2.5 % of the peak
+    assert np.median(err) < 3.0 and err.max() < 0.025 * PEAK
+
+
+def test_fc_off_axis_loads_stay_within_the_maintainers_bounds():
+    """Shipped gains, lab speed: 1.4 N in-plane, 0.05 N.m IE, 0.2 N.m FE and AA."""
+    off = sop("fc")[0]["offaxis_max"]
+    assert off["fx_n"] < 1.4 and off["fy_n"] < 1.4
+    assert off["mz_nm"] < 0.05
+    assert off["mx_nm"] < 0.2 and off["my_nm"] < 0.2
+
+
+def test_fc_cage_rotates_into_the_weaker_foam_whichever_side_it_is():
+    s, col = sop("fc", 10.0)
+    s2, col2 = sop("fc", 10.0, rig_options=json.dumps(
+        {"winkler_overrides": {"geometry": {"weak_side": "positive_x"}}}))
+    assert s["rotation_deg"] > 1.0 and s2["rotation_deg"] > 1.0
+    # the cage's FE angle itself flips sign with the side of the 20 PCF half
+    fe = [np.vstack(c.blocks["peak"])[-1, C["cage_FE"]] for c in (col, col2)]
+    assert fe[0] < 0.0 < fe[1]
+    assert s["rotation_deg"] == pytest.approx(s2["rotation_deg"], abs=0.02)
+
+
+def test_bsj_other_axes_hold_position_and_joint_limits_the_moment():
+    s, col = sop("bsj")
+    assert s["exit_status"] == "success"
+    rec = ramp_rows(col)
+    for ax in ("AP", "ML"):
+        assert np.abs(rec[:, C[f"pose_{ax}"]]).max() < 1e-6          # < 1 um
+    for ax in ("AA", "FE", "IE"):
+        assert np.abs(rec[:, C[f"pose_{ax}"]]).max() < 2e-5          # < 0.001 deg
+    fx = sop("bsj")[0]
+    mu, r = 0.08, 0.0127
+    # the rig's FE moment is the joint's friction torque: |M| <= mu |F| r
+    assert fx["offaxis_max"]["my_nm"] <= mu * fx["peak_force_n"] * r
+    assert s["rotation_deg"] < 0.05
+
+
+def test_bsj_rotation_falls_with_joint_friction():
+    rot = [sop("bsj", 10.0, rig_options=json.dumps({"joint_friction": mu}))[0]["rotation_deg"]
+           for mu in (0.0, 0.3)]
+    assert rot[0] > 1.5 * rot[1] > 0.0
+
+
+def test_fc_shows_more_rotation_and_more_subsidence_than_bsj():
+    fc, bsj = sop("fc")[0], sop("bsj")[0]
+    assert fc["rotation_deg"] > 10 * max(bsj["rotation_deg"], 0.01)
+    # the tilt crushes the weak side further: >= 2 % more axial subsidence (the speed-up
+    # and tick tolerances below are 0.3 %), both in the millimetre range
+    assert fc["axial_subsidence_mm"] > 1.02 * bsj["axial_subsidence_mm"] > 1.0
+
+
+@pytest.mark.parametrize("setup", ["fc", "bsj"])
+def test_results_do_not_depend_on_speedup(setup):
+    """Rate-independent specimen: speed-ups 1, 10, 100 agree within 0.3 % in subsidence
+    and 0.02 deg in rotation (the peak hold settles VL within 2 N each time)."""
+    runs = [sop(setup, x)[0] for x in (1.0, 10.0, 100.0)]
+    base = runs[0]
+    for r in runs[1:]:
+        assert r["axial_subsidence_mm"] == pytest.approx(base["axial_subsidence_mm"], rel=3e-3)
+        assert r["rotation_deg"] == pytest.approx(base["rotation_deg"], abs=0.02)
+        assert r["peak_force_n"] == pytest.approx(base["peak_force_n"], abs=4.0)
+
+
+def test_results_do_not_depend_on_the_control_tick():
+    a, b = sop("fc", 10.0)[0], sop("fc", 10.0, tick_s=5e-4)[0]
+    assert b["sim_s"] > 0 and b["tick_s"] == 5e-4
+    assert b["axial_subsidence_mm"] == pytest.approx(a["axial_subsidence_mm"], rel=3e-3)
+    assert b["rotation_deg"] == pytest.approx(a["rotation_deg"], abs=0.02)

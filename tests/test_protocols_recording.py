@@ -1,0 +1,96 @@
+"""HDF5 recording: contents, flushing (a SIGKILLed run keeps its data), file guards."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import h5py
+import pytest
+
+from protocols.errors import RecordingError
+from protocols.recording import HDF5Recorder, documents, open_run, run_status
+from protocols.sop import run_sop
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
+    out = tmp_path / "fc.h5"
+    s = run_sop("fc", speedup=100.0, out=out, sample="SB-1213-02-B")
+    with h5py.File(out, "r") as f:            # a completed file opens without SWMR
+        meta = json.loads(f.attrs["metadata"])
+        assert meta["sample_id"] == "SB-1213-02-B" and meta["setup"] == "fc"
+        assert meta["specimen"]["name"] == "winkler" and meta["material"] == "CF-Issa"
+        assert meta["gains"]["name"] == "pre-calibrated servo response"
+        assert "numba" in meta["versions"]
+        assert run_status(f)["exit_status"] == "success"
+        n_raw, n_rec = f["raw"].shape[0], f["recorded"].shape[0]
+        # every tick is in `raw`; `recorded` is the 100 Hz record of the same run
+        assert n_raw == round(s["sim_s"] / 1e-3)
+        assert n_rec == pytest.approx(n_raw / 10, abs=len(f["steps"]) + 10)
+        assert list(f["raw"].attrs["columns"])[3] == "load_Fz_n"
+        snaps = {d["label"]: d for d in documents(f, "snapshots")}
+        assert set(snaps) == {"reference", "peak", "end"}
+        assert len(snaps["peak"]["column_unloaded_strain"]) == 48
+        assert f["snapshot_cage_pose"][1, 2] == pytest.approx(-s["axial_subsidence_mm"] * 1e-3,
+                                                               abs=1e-4)
+        steps = [d["name"] for d in documents(f, "steps")]
+        assert "ramp" in steps and "return" in steps
+
+
+def test_recorder_writes_hdf5_1_10_compatible_files(tmp_path):
+    rec = HDF5Recorder(tmp_path / "x.h5")
+    rec("start", {"uid": "u", "setup": "fc"})
+    try:
+        low, high = rec.f.id.get_access_plist().get_libver_bounds()
+        assert low == h5py.h5f.LIBVER_V110
+    finally:
+        rec("stop", {"exit_status": "success", "reason": "test"})
+
+
+def test_a_killed_run_keeps_everything_up_to_the_last_flush(tmp_path):
+    out = tmp_path / "killed.h5"
+    script = textwrap.dedent(f"""
+        import sys, time
+        from protocols.sop import run_sop
+        def hang(name, doc):
+            if name == "samples" and doc["role"] == "ramp":
+                print("FLUSHED", flush=True)
+                time.sleep(600)
+        run_sop("fc", speedup=1.0, out={str(out)!r}, subscribers=(hang,))
+    """)
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, env=env)
+    try:
+        assert p.stdout.readline().strip() == b"FLUSHED"
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    with open_run(out) as f:
+        # pre-load (1.2 s) plus the first 5 s chunk of the ramp, flushed before the hang
+        assert f["raw"].shape[0] >= 6000
+        assert f["raw"][-1, 3] > 100.0                       # VL already ramping
+        assert "metadata" in f.attrs and run_status(f) == {}
+        assert len(f["steps"]) >= 5
+
+
+def test_a_file_being_recorded_is_kept_and_existing_files_are_not_replaced(tmp_path):
+    out = tmp_path / "busy.h5"
+    tried = []
+
+    def second_run(name, doc):
+        if name == "step" and doc["name"] == "ramp" and not tried:
+            with pytest.raises(RecordingError, match="out"):
+                run_sop("bsj", speedup=100.0, out=out)
+            tried.append(True)
+    s = run_sop("fc", speedup=100.0, out=out, subscribers=(second_run,))
+    assert tried and s["exit_status"] == "success"
+    with open_run(out) as f:
+        assert f.attrs["setup"] == "fc" and run_status(f)["exit_status"] == "success"
+    size = out.stat().st_size
+    with pytest.raises(RecordingError, match="overwrite"):
+        run_sop("fc", speedup=100.0, out=out)
+    assert out.stat().st_size == size
