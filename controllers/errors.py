@@ -29,3 +29,16 @@ def check_number(error: type[ConfigError], field: str, value, lo: float = -math.
     if not math.isfinite(v) or v < lo or v > hi:
         raise error(field, value, f"a finite number in [{lo:g}, {hi:g}]", context)
     return v
+
+
+def read_toml(path, error: type[ConfigError], field: str) -> dict:
+    """Parse a TOML file, or raise `error(field, path, why)` naming what went wrong."""
+    import tomllib
+    from pathlib import Path
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text())
+    except OSError as exc:
+        raise error(field, str(p), f"a readable TOML file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(field, str(p), f"valid TOML ({exc})") from None

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.errors import ConfigError
+from controllers.errors import ConfigError, read_toml
 
 AXIS_ORDER = ("AP", "ML", "SI", "AA", "FE", "IE")
 MODE_ORDER = ("displacement", "force")
@@ -114,10 +114,4 @@ def load(path: str | Path | None = None) -> GainSet:
         text = resources.files("controllers").joinpath("gainsets", SHIPPED + ".toml").read_text()
         return from_dict(tomllib.loads(text), SHIPPED, "shipped")
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise GainError("gains", str(p), f"a readable TOML file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise GainError("gains", str(p), f"valid TOML ({exc})") from None
-    return from_dict(data, p.stem, str(p))
+    return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p))

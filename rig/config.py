@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.errors import read_toml
 from rig.axes import AXES, ROTATIONAL
 from rig.errors import RigError
 
@@ -119,10 +120,7 @@ def _merge(base: dict, extra: dict) -> None:
 def load_config(path: str | Path | None = None, overrides: dict | None = None) -> RigConfig:
     t = tomllib.loads(resources.files("rig").joinpath("rig.toml").read_text())
     if path is not None:
-        try:
-            _merge(t, tomllib.loads(Path(path).read_text()))
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise RigError("rig config", str(path), f"a readable TOML file ({exc})") from None
+        _merge(t, read_toml(path, RigError, "rig config"))
     if overrides:
         _merge(t, overrides)
     known = {"clock", "servo", "travel", "loadcell", "fixture", "acquisition", "switches", "guards"}

@@ -19,11 +19,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers.gains import NGAIN
 from controllers.pid import pid_step
 from rig.event_monitor import (EXIT_CAPACITY, EXIT_DONE, EXIT_MONITOR, EXIT_RESOLVE,
                                EXIT_SPECIMEN, EXIT_TIMEOUT, EXIT_TRAVEL, EXIT_UNSTABLE,
-                               MON_ACT, MON_CH, MON_HI, MON_LO)
+                               MON_CH, MON_HI, MON_LO)
 from rig.loadcell import read
 from rig.servo import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
                        AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
@@ -36,7 +35,6 @@ SG_SETTLE_AXIS, SG_SETTLE_TOL, SG_SETTLE_TICKS, SG_SEED, SG_NOISE = 5, 6, 7, 8, 
 SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0, SG_OSC_SUST = 10, 11, 12, 13, 14
 NSEG = 15
 NREC = 25
-_ = NGAIN, MON_ACT
 
 
 @njit(cache=True)
