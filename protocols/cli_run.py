@@ -39,6 +39,8 @@ def _common(p) -> None:
     p.add_argument("--astm-pushrod", action="store_true",
                    help="BSJ pushrod 38 cm (ASTM F2267) instead of the study's 12.7 cm")
     p.add_argument("--sample-id", default=None, help="SB-<MMDD>-<NN>-<A|B> (default: today, 01, A)")
+    p.add_argument("--coordinates", default=None, choices=("cartesian", "grood_suntay"),
+                   help="coordinate setting for reporting the cage angles (BSJ: Cartesian)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -61,7 +63,7 @@ def _kwargs(args) -> dict:
             "speedup": args.speedup, "overwrite": args.overwrite,
             "tick_s": None if args.tick_ms is None else args.tick_ms * 1e-3,
             "preload_n": args.preload_n, "peak_n": args.peak_n, "sample": args.sample_id,
-            "rig_options": {"astm_pushrod": args.astm_pushrod}}
+            "rig_options": {"astm_pushrod": args.astm_pushrod}, "coordinates": args.coordinates}
 
 
 def _status(summaries) -> int:

@@ -2,7 +2,9 @@
 
 `run_sop("fc" | "bsj", ...)` builds the rig through the command API, runs the plan
 with a Collector (and an HDF5Recorder when `out` is given) subscribed, and returns
-the summary of the CLI contract (edge units labelled). `compare()` runs both setups
+the summary of the CLI contract (edge units labelled), plus the cage's angles at the
+peak in the rig's coordinate setting (`coordinates`: cartesian or grood_suntay; the
+BSJ plan switches to Cartesian as the SOP says). `compare()` runs both setups
 on the same specimen and material.
 """
 from __future__ import annotations
@@ -16,6 +18,7 @@ from protocols.plans import PLANS, check_parameters, sample_id
 from protocols.errors import PlanError
 from protocols.recording import HDF5Recorder
 from rig.commands import RigCommands
+from rig.coordinates import to_setting
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 
 
@@ -24,7 +27,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
             tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
             sample: str | None = None, subscribers=(), rig_options: dict | None = None,
-            engine_hook=None) -> dict:
+            engine_hook=None, coordinates: str | None = None) -> dict:
     """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py)."""
     from protocols.run_engine import RunEngine
     if setup not in PLANS:
@@ -34,6 +37,8 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     recorder = HDF5Recorder(out, overwrite) if out is not None else None
     rig = RigCommands.create(setup=setup, specimen=specimen, material=material, gains=gains,
                              speedup=speedup, tick_s=tick_s, **(rig_options or {}))
+    if coordinates is not None:
+        rig.set_switch("coordinates", coordinates)
     col = Collector()
     subs = [col] + ([recorder] if recorder else []) + list(subscribers)
     engine = RunEngine(rig, subs)
@@ -53,6 +58,12 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     weak_side = getattr(getattr(spec, "params", None), "weak_side", -1)
     summary = {"setup": setup, "specimen": specimen, "material": material}
     summary.update(summarize(col, weak_side, None if ref is None else np.asarray(ref)))
+    peak = col.snapshots.get("peak", {}).get("cage_pose")
+    if peak is not None:
+        rel = np.asarray(peak) - (np.zeros(6) if ref is None else np.asarray(ref))
+        summary["coordinates"] = rig.coordinates
+        summary["cage_angles_deg"] = dict(zip(("AA", "FE", "IE"), np.degrees(
+            to_setting(rel, rig.coordinates)[3:]).tolist()))
     sim = rig.m.rig_time_s
     summary.update(exit_status=engine.exit_status, sim_s=sim, wall_s=wall,
                    realtime_factor=sim / wall if wall > 0 else float("inf"),

@@ -15,14 +15,17 @@ import numpy as np
 
 from controllers import gains as gainsets
 from controllers.gains import GainSet
-from rig.axes import AXES, CAPACITY, DISPLACEMENT, FORCE, MODES, axis_index, mode_index
+from rig.axes import (AXES, CAPACITY, DISPLACEMENT, FORCE, MODES, axis_index, check_pose,
+                      mode_index)
 from rig.clock import Clock
 from rig.config import COORDINATES, RigConfig, load_config
+from rig.coordinates import from_setting, to_setting
 from rig.errors import RigError
 from rig.event_monitor import Monitor
 from rig.fixtures import coupling
 from rig.machine import Machine, SegmentResult
 from rig.servo import AX_VLIG
+from rig.tick_loop import SETTLE_ALL
 from rig.waveform import Waveform, move
 from solver.factory import make as make_specimen
 
@@ -99,6 +102,23 @@ class RigCommands:
         settle = (a, 10.0 * self.m.config.encoder[a], 0.05)
         return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0)
 
+    def move_pose(self, pose, duration_s: float = 1.0, setting: str | None = None) -> SegmentResult:
+        """Move every axis (all in displacement control) to `pose` relative to the
+        reference, given in the coordinate setting (default: the rig's)."""
+        self._guard()
+        target = from_setting(pose, setting or self.coordinates)
+        if (self.m.modes() != DISPLACEMENT).any():
+            raise RigError("modes", [MODES[v] for v in self.m.modes()], "all displacement (to move)")
+        target = check_pose(target, self.m.config.travel, "pose")
+        self.log.append(("move_pose", target.tolist()))
+        wf = {a: move(self.m.setpoint[a], target[a], duration_s) for a in range(6)}
+        # settle: every axis within 10 encoder counts for 0.05 s
+        return self.m.run("move pose", wf, (SETTLE_ALL, 10.0, 0.05), 5.0)
+
+    def pose_in_setting(self, setting: str | None = None) -> np.ndarray:
+        """The encoder pose relative to the reference in a coordinate setting."""
+        return to_setting(self.m.pose_rel(), setting or self.coordinates)
+
     def set_gains(self, gains: str | Path | GainSet) -> None:
         gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)
         self.m.set_gains(gs)
@@ -144,7 +164,8 @@ class RigCommands:
     def start_step(self, name: str, waveforms: dict[str, Waveform], settle=None,
                    settle_max_s: float = 0.0, on_chunk=None) -> SegmentResult:
         """Run one plan step: {axis: waveform} (setpoints in each axis's mode units);
-        `settle = (axis, tolerance, hold_s)` extends it until that axis has settled."""
+        `settle = (axis, tolerance, hold_s)` extends it until that axis has settled
+        (axis "all": every axis within `tolerance` encoder counts)."""
         self._guard()
         wf = {}
         modes = self.m.modes()
@@ -154,7 +175,8 @@ class RigCommands:
                 self._check_setpoint(a, int(modes[a]), v)
             wf[a] = w
         if settle is not None:
-            settle = (axis_index(settle[0]), float(settle[1]), float(settle[2]))
+            a = SETTLE_ALL if settle[0] == "all" else axis_index(settle[0])
+            settle = (a, float(settle[1]), float(settle[2]))
         self.log.append(("start_step", name))
         return self.m.run(name, wf, settle, settle_max_s, on_chunk)
 
@@ -190,6 +212,8 @@ class RigCommands:
                 "rig_time_s": m.rig_time_s, "modes": {AXES[a]: MODES[v] for a, v in enumerate(m.modes())},
                 "load": dict(zip(AXES, m.load.tolist())),
                 "pose_rel": dict(zip(AXES, m.pose_rel().tolist())),
+                "coordinates": self.coordinates,
+                "pose_in_setting": self.pose_in_setting().tolist(),
                 "cage_pose": dict(zip(AXES, m.cage_pose().tolist())),
                 "zeroed": m.zeroed, "estopped": m.estopped, "gains": m.gains.name,
                 "speedup": m.clock.speedup, "tick_s": m.clock.tick_s}

@@ -25,7 +25,7 @@ from rig.event_monitor import (EXIT_CAPACITY, EXIT_DONE, EXIT_MONITOR, EXIT_RESO
                                MON_CH, MON_HI, MON_LO)
 from rig.loadcell import read
 from rig.servo import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
-                       AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
+                       AX_ENC, AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
                        servo_step)
 from solver.kernel import respond
 from solver.specimen import STATUS_FAILED, STATUS_RESOLVE
@@ -35,6 +35,8 @@ SG_SETTLE_AXIS, SG_SETTLE_TOL, SG_SETTLE_TICKS, SG_SEED, SG_NOISE = 5, 6, 7, 8, 
 SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0, SG_OSC_SUST = 10, 11, 12, 13, 14
 NSEG = 15
 NREC = 25
+#: settle axis code: every axis within SG_SETTLE_TOL encoder counts of its setpoint
+SETTLE_ALL = 6
 
 
 @njit(cache=True)
@@ -156,7 +158,13 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
         if tau >= seg[SG_WFEND]:
             if settle_axis < 0:
                 return i + 1, EXIT_DONE, -1
-            settled = settled + 1 if abs(err[settle_axis]) <= seg[SG_SETTLE_TOL] else 0
+            if settle_axis == SETTLE_ALL:
+                ok = True
+                for a in range(6):
+                    ok = ok and abs(err[a]) <= seg[SG_SETTLE_TOL] * ax[a, AX_ENC]
+            else:
+                ok = abs(err[settle_axis]) <= seg[SG_SETTLE_TOL]
+            settled = settled + 1 if ok else 0
             if settled >= settle_need:
                 return i + 1, EXIT_DONE, -1
     return nmax, EXIT_TIMEOUT, -1
