@@ -18,7 +18,7 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 install: $(VENV)/.installed
 
 run: install
-	$(BIN)/vivo-bench material demo --plot $(OUTDIR)/materials.png
+	$(BIN)/vivo-bench compare
 
 test: install
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)

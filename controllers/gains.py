@@ -1,4 +1,4 @@
-"""Gain sets as data: TOML files validated on load (controllers/gainsets/*.toml).
+"""Gain sets as data: TOML files validated on load (shipped: pre_calibrated_gains.toml).
 
 A gain set holds one PID per control mode and axis (see the shipped
 pre_calibrated.toml for the keys and their units). In arrays the gains are
@@ -28,6 +28,7 @@ _DEFAULTS = {"tf_s": 0.002, "b": 1.0, "kaw": 20.0}
 _FIELDS = {"kp": G_KP, "ki": G_KI, "kd": G_KD, "tf_s": G_TF, "b": G_B, "ff": G_FF,
            "output_limit": G_OUT, "rate_limit": G_RATE, "kaw": G_KAW}
 SHIPPED = "pre_calibrated"
+SHIPPED_FILE = "pre_calibrated_gains.toml"
 
 
 class GainError(ConfigError):
@@ -111,7 +112,7 @@ def from_dict(data: dict, name: str = "", source: str = "") -> GainSet:
 def load(path: str | Path | None = None) -> GainSet:
     """A gain-set TOML file, or the shipped pre-calibrated set when `path` is None."""
     if path is None:
-        text = resources.files("controllers").joinpath("gainsets", SHIPPED + ".toml").read_text()
+        text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
         return from_dict(tomllib.loads(text), SHIPPED, "shipped")
     p = Path(path)
     return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p))
