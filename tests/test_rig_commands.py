@@ -97,3 +97,18 @@ def test_acquisition_50hz_lowpass_and_record_rate():
     out = np.vstack([acq.process(raw[:1234]), acq.process(raw[1234:])])
     # 100 Hz record rate across blocks: every 10th tick, continuous
     assert len(out) == 400 and np.allclose(np.diff(out[:, 0]), 0.01)
+
+
+def test_virtual_ligaments_are_off_by_default_and_act_as_a_spring_when_on():
+    """Unloaded cage, AP in force control at 5 N: a virtual ligament of k = 2e5 N/m is
+    what the force loop balances (time constant 1 / (ki k) = 0.8 s), so AP settles
+    at -F / k = -25 um."""
+    cfg = load_config(overrides={"switches": {
+        "virtual_ligament_stiffness": [2e5, 0.0, 0.0, 0.0, 0.0, 0.0]}})
+    rig = RigCommands.create("fc", speedup=1.0, config=cfg)
+    assert rig.describe()["virtual_ligaments"] is False
+    rig.auto_zero()
+    rig.set_switch("virtual_ligaments", True)
+    rig.set_mode("AP", "force", 5.0)
+    rig.start_step("ligament", {}, ("AP", 0.01, 0.2), 20.0)
+    assert rig.m.pose_rel()[0] == pytest.approx(-2.5e-5, rel=0.01)

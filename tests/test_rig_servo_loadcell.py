@@ -61,7 +61,18 @@ def test_auto_zero_noise_and_gravity_compensation():
         # FE tilt 0.1 rad: the weight shows as Fx = m g ry unless compensated
         assert out[0] == pytest.approx(0.0 if comp else m * GRAVITY_M_S2 * 0.1, abs=1e-9)
     np.random.seed(3)
-    samples = np.array([read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, out) or out.copy()
-                        for _ in range(20000)])
+    samples = np.empty((20000, 6))
+    for i in range(len(samples)):
+        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, out)
+        samples[i] = out
     # 20000 samples: the sample sd is within ~1.5 % (3 sigma) of the set noise
     assert samples.std(axis=0) == pytest.approx(noise, rel=0.03)
+
+
+def test_crosstalk_matrix_mixes_the_channels():
+    C = np.eye(6)
+    C[0, 2] = 0.01                                     # 1 % of Fz leaks into Fx
+    lcp, lcx, lcg = arrays(np.zeros(6), np.zeros(6), C, 0.0, (0.0, 0.0, 0.0), False)
+    out, gw = np.zeros(6), np.zeros(6)
+    read(lcp, lcx, lcg, np.array([0.0, 0.0, 1000.0, 0.0, 0.0, 0.0]), np.zeros(6), False, gw, out)
+    assert out[0] == pytest.approx(10.0) and out[2] == pytest.approx(1000.0)
