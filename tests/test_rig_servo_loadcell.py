@@ -60,12 +60,11 @@ def test_auto_zero_noise_and_gravity_compensation():
         read(lcp, lcx, lcg, np.zeros(6), tilt, False, gw, out)
         # FE tilt 0.1 rad: the weight shows as Fx = m g ry unless compensated
         assert out[0] == pytest.approx(0.0 if comp else m * GRAVITY_M_S2 * 0.1, abs=1e-9)
-    np.random.seed(3)
     samples = np.empty((20000, 6))
     for i in range(len(samples)):
         read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, out)
         samples[i] = out
-    # 20000 samples: the sample sd is within ~1.5 % (3 sigma) of the set noise
+    # 20000 samples: the sample sd scatters by 1 / sqrt(2 n) = 0.5 %; 3 % is 6 sigma
     assert samples.std(axis=0) == pytest.approx(noise, rel=0.03)
 
 
