@@ -300,14 +300,25 @@ def column_layout(p: WinklerParams) -> np.ndarray:
     b = p.spreading_width_m
     rows = []
     for i in range(nx):
-        x = p.cage_offset_x_m + (i + 0.5) * dx - p.cage_across_m / 2
+        x, wx = _edge_strip((i + 0.5) * dx - p.cage_across_m / 2, dx, b, i, nx)
         for j in range(ny):
-            y = (j + 0.5) * dy - p.cage_along_m / 2
-            wx = dx + (b if i in (0, nx - 1) else 0.0)
-            wy = dy + (b if j in (0, ny - 1) else 0.0)
-            weak = (x < 0.0) == (p.weak_side < 0)
-            rows.append((x, y, wx * wy, 0.0 if weak else 1.0))
+            y, wy = _edge_strip((j + 0.5) * dy - p.cage_along_m / 2, dy, b, j, ny)
+            # the material is the half the column's cage cell lies in
+            weak = ((i + 0.5) * dx - p.cage_across_m / 2 + p.cage_offset_x_m < 0.0) == (p.weak_side < 0)
+            rows.append((x + p.cage_offset_x_m, y, wx * wy, 0.0 if weak else 1.0))
     return np.array(rows)
+
+
+def _edge_strip(c: float, d: float, b: float, i: int, n: int) -> tuple[float, float]:
+    """Centroid and width of column i of n (centre c, width d) with the spreading strip b
+    added on the outer side of the two edge columns."""
+    if n == 1:
+        return c, d + 2 * b
+    if i == 0:
+        return (c * d + (c - d / 2 - b / 2) * b) / (d + b), d + b
+    if i == n - 1:
+        return (c * d + (c + d / 2 + b / 2) * b) / (d + b), d + b
+    return c, d
 
 
 class WinklerSpecimen(CompiledSpecimen):
