@@ -233,5 +233,6 @@ class RigCommands:
                 "gains": self.m.gains.to_dict(), "tick_s": self.m.clock.tick_s,
                 "speedup": self.m.clock.speedup, "coordinates": self.coordinates,
                 "fixture": {k: v for k, v in vars(self.m.config.fixtures[self.setup]).items()},
-                "virtual_ligaments": bool(np.any(self.m.ax[:, AX_VLIG] != 0)), "ilc": False}
+                "virtual_ligaments": bool(np.any(self.m.ax[:, AX_VLIG] != 0)), "ilc": False,
+                "rig_config": self.m.config.raw}
 

@@ -1,5 +1,10 @@
 """The compiled tick loop: one plan segment at the control tick, in numba.
 
+Numba's on-disk cache (cache=True) invalidates a function only when its own source
+file changes; this loop inlines the specimen kernels (solver/kernel.py, winkler.py,
+ball_joint.py), the PID and the servo. After editing any of those, delete the
+__pycache__ folders (CI starts without a cache).
+
 Each tick (DESIGN.md, "Time model"): read the load cell and encoders, run each
 axis's controller for its mode, advance the servos, ask the specimen for its
 reaction at the new pose (its compiled kernel, solver/kernel.py), check the event

@@ -26,6 +26,7 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
         assert meta["specimen"]["name"] == "winkler" and meta["material"] == "CF-Issa"
         assert meta["gains"]["name"] == "pre-calibrated servo response"
         assert "numba" in meta["versions"]
+        assert meta["rig_config"]["clock"]["tick_s"] == 0.001
         assert run_status(f)["exit_status"] == "success"
         n_raw, n_rec = f["raw"].shape[0], f["recorded"].shape[0]
         # every tick is in `raw`; `recorded` is the 100 Hz record of the same run
