@@ -33,8 +33,10 @@ PRELOAD_SETTLE = ("SI", 1.0, 0.2)
 #: Peak hold: VL within 2 N for 0.5 s; at most 60 s rig time.
 PEAK_SETTLE = ("SI", 2.0, 0.5)
 SETTLE_MAX_S = 60.0
-#: Return to the start pose over this waveform time.
+#: Return to the start pose over this waveform time, then every axis within 10
+#: encoder counts of it for 0.05 s.
 RETURN_S = 10.0
+RETURN_SETTLE = ("all", 10.0, 0.05)
 
 
 def sample_id(day: date | None = None, number: int = 1, face: str = "A") -> str:
@@ -62,8 +64,9 @@ def check_parameters(setup: str, peak_n: float, preload_n: float, cycle_hz: floa
 
 def sop(setup: str, peak_n: float = 4000.0, preload_n: float = 10.0,
         cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0, gains=None,
-        sample: str | None = None):
-    """The FC or BSJ standard operating procedure as a plan (generator of Msgs)."""
+        sample: str | None = None, extra_monitors=()):
+    """The FC or BSJ standard operating procedure as a plan (generator of Msgs);
+    `extra_monitors` are armed with the SOP's VL hard stop."""
     sid = sample or sample_id()
     check_parameters(setup, peak_n, preload_n, cycle_hz, stop_mm, sid)
     yield ps.step("warm-up", "1", "rig on, all controls to neutral (displacement hold)")
@@ -88,7 +91,7 @@ def sop(setup: str, peak_n: float = 4000.0, preload_n: float = 10.0,
     for ax in OFF_AXES:
         yield ps.set_mode(ax, "force" if setup == "fc" else "displacement",
                           0.0 if setup == "fc" else None)
-    yield ps.monitors([vl_hard_stop(stop_mm * 1e-3)])
+    yield ps.monitors([vl_hard_stop(stop_mm * 1e-3), *extra_monitors])
     yield ps.step("ramp", "6", f"linear ramp at {cycle_hz:g} Hz to {peak_n:g} N (one cycle, "
                                f"{1.0 / cycle_hz:.1f} s)")
     yield ps.segment("ramp", "ramp", {"SI": ramp(preload_n, peak_n, cycle_hz)})
@@ -97,7 +100,7 @@ def sop(setup: str, peak_n: float = 4000.0, preload_n: float = 10.0,
     yield ps.step("return", "13", "all axes return to their start positions")
     for ax in AXES:
         yield ps.set_mode(ax, "displacement")
-    yield ps.segment("return", "return", {}, to_start_s=RETURN_S)
+    yield ps.segment("return", "return", {}, RETURN_SETTLE, SETTLE_MAX_S, to_start_s=RETURN_S)
     yield ps.snapshot("end")
 
 

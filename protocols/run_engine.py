@@ -70,6 +70,7 @@ class RunEngine:
         self.exit_status = None
         self.reason = ""
         self.current_step = ""
+        self.unloaded = ""
         self.wall_s = 0.0
 
     def subscribe(self, fn) -> None:
@@ -87,6 +88,7 @@ class RunEngine:
         msgs = list(plan)
         check_plan(msgs)
         self.msgs, self.cursor, self.exit_status, self.reason = msgs, 0, None, ""
+        self.unloaded = ""
         self.uid = uuid.uuid4().hex
         start = {"uid": self.uid, "time": time.time(), "versions": _versions()}
         start.update(metadata or {})
@@ -139,7 +141,10 @@ class RunEngine:
         finally:
             self.wall_s += time.perf_counter() - t0
         if self.state == "running" and self.cursor >= len(self.msgs):
-            self._finish("success", "plan complete")
+            if self.unloaded:
+                self._finish("stopped", self.unloaded)
+            else:
+                self._finish("success", "plan complete")
         return self.state
 
     def _finish(self, status: str, reason: str) -> None:
@@ -208,7 +213,10 @@ class RunEngine:
                        axis=AXES[res.detail] if 0 <= res.detail < 6 else None)
         self.emit("event", doc)
         self.rig.hold_all()
-        if doc["action"] == "unload":
+        if doc["action"] == "unload" and not self.unloaded:
+            # return to start without the monitors (one that fired would fire again)
+            self.unloaded = f"{doc['name']} in step {step_name!r}: unloaded, returned to start"
+            self.rig.set_monitors([])
             self.cursor = self._index_of_step("return")
         elif doc["action"] == ACTIONS[0]:
             self._finish("stopped", f"{doc['name']} in step {step_name!r}: stop and hold")

@@ -27,7 +27,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
             tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
             sample: str | None = None, subscribers=(), rig_options: dict | None = None,
-            engine_hook=None, coordinates: str | None = None) -> dict:
+            engine_hook=None, coordinates: str | None = None, extra_monitors=()) -> dict:
     """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py)."""
     from protocols.run_engine import RunEngine
     if setup not in PLANS:
@@ -45,7 +45,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     if engine_hook is not None:
         engine_hook(engine)
     plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,
-                        sample=sid)
+                        sample=sid, extra_monitors=extra_monitors)
     t0 = time.perf_counter()
     try:
         engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})

@@ -131,3 +131,17 @@ def test_unstable_gains_are_detected_and_stop_the_run_cleanly(tmp_path):
     g2 = load().with_gain("force", "FE", "ki", 3.0)
     s2 = run_sop("fc", speedup=10.0, gains=g2)
     assert s2["exit_status"] == "aborted" and s2["events"][-1]["name"] == "unstable"
+
+
+def test_an_unload_monitor_ends_the_ramp_and_returns_to_start():
+    from rig.event_monitor import Monitor
+    col = Docs()
+    mon = Monitor("load", "VL", -100.0, 1500.0, "unload", "VL above 1.5 kN")
+    s = run_sop("bsj", speedup=100.0, extra_monitors=(mon,), subscribers=(col,))
+    assert s["exit_status"] == "stopped" and s["events"][0]["action"] == "unload"
+    assert col.names("step")[-1] == "return"
+    # the monitor fired on the first raw tick above 1.5 kN: the filtered peak is at most that
+    assert s["peak_force_n"] <= 1500.0 + 1.0
+    final = [d for n, d in col.items if n == "samples"][-1]["raw"][-1]
+    # back at the reference pose: at most the 10 N pre-load remains (+1 N for noise)
+    assert np.abs(final[7:13]).max() < 1e-5 and final[3] < 11.0

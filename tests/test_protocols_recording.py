@@ -1,6 +1,7 @@
 """HDF5 recording: contents, flushing (a SIGKILLed run keeps its data), file guards."""
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -95,3 +96,16 @@ def test_a_file_being_recorded_is_kept_and_existing_files_are_not_replaced(tmp_p
     with pytest.raises(RecordingError, match="overwrite"):
         run_sop("fc", speedup=100.0, out=out)
     assert out.stat().st_size == size
+
+
+@pytest.mark.skipif(shutil.which("h5ls") is None or shutil.which("h5dump") is None,
+                    reason="HDF5 command-line tools (hdf5-tools) not installed")
+def test_hdf5_1_10_tools_read_the_run_file(tmp_path):
+    out = tmp_path / "tools.h5"
+    run_sop("bsj", speedup=100.0, out=out)
+    listing = subprocess.run(["h5ls", "-r", str(out)], capture_output=True, text=True, check=True)
+    for name in ("/raw", "/recorded", "/steps", "/events", "/status", "/snapshots"):
+        assert name in listing.stdout
+    dump = subprocess.run(["h5dump", "-d", "/status", str(out)], capture_output=True, text=True,
+                          check=True)
+    assert '\\"exit_status\\": \\"success\\"' in dump.stdout or '"exit_status": "success"' in dump.stdout
