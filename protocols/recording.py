@@ -9,7 +9,9 @@ Layout:
   units (rig/tick_loop.py);
 - `steps`, `events`, `snapshots`, `status`: JSON strings, one per step / event /
   specimen snapshot (cage pose, column fields) / stop (exit status and reason);
-  `snapshot_cage_pose` (k, 6) the snapshots' cage poses.
+  `snapshot_cage_pose` (k, 6) the snapshots' cage poses;
+- `modes` (b, 7): per data block its first tick time and the control mode of each
+  axis (0 displacement, 1 force).
 
 Everything is created up front and the file is then switched to SWMR mode
 (single writer, multiple readers), so the writer only appends and flushes after
@@ -28,6 +30,7 @@ import h5py
 import numpy as np
 
 from protocols.errors import RecordingError
+from rig.axes import AXES
 
 _ACTIVE: set[str] = set()
 _STR = h5py.string_dtype()
@@ -68,6 +71,8 @@ class HDF5Recorder:
         elif name == "samples":
             self._append("raw", doc["raw"].astype(np.float32))
             self._append("recorded", doc["recorded"])
+            if len(doc["raw"]):
+                self._append("modes", np.concatenate([doc["raw"][:1, 0], doc["modes"]])[None, :])
         elif name in ("step", "event"):
             self._append(name + "s", np.array([to_json(doc)], dtype=object))
         elif name == "snapshot":
@@ -98,6 +103,10 @@ class HDF5Recorder:
             self.f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=_STR, chunks=(64,))
         self.f.create_dataset("snapshot_cage_pose", shape=(0, 6), maxshape=(None, 6),
                               dtype=np.float64, chunks=(16, 6))
+        modes = self.f.create_dataset("modes", shape=(0, 7), maxshape=(None, 7), dtype=np.float64,
+                                      chunks=(64, 7))
+        modes.attrs["columns"] = ["time_s"] + [f"mode_{a}" for a in AXES]
+        modes.attrs["codes"] = "0 displacement, 1 force"
         self.f.swmr_mode = True
         self.f.flush()
 

@@ -5,7 +5,8 @@ Documents, each `subscriber(name, doc)`:
 - `start`: uid, plan, setup, specimen, material, sample ID, gains, versions, config;
 - `step`: a named SOP step begins (name, sop, description, rig time);
 - `samples`: a block of the raw tick rows and the filtered rows at the record rate
-  (streamed every few seconds of rig time while a segment runs);
+  (streamed every few seconds of rig time while a segment runs) with the control
+  mode of each axis (0 displacement, 1 force; constant within a step);
 - `event`: an event monitor or guard fired (name, action, step, rig time, values);
 - `snapshot`: the specimen's state (cage pose, column fields);
 - `stop`: exit status (success | stopped | aborted) and reason.
@@ -187,9 +188,11 @@ class RunEngine:
                 waveforms[ax] = move(self.rig.m.setpoint[a], 0.0, k["to_start_s"])
         name, role = k["name"], k["role"]
 
+        modes = self.rig.m.modes().copy()
+
         def chunk(raw, recorded):
             self.emit("samples", {"step": name, "role": role, "raw": raw, "recorded": recorded,
-                                  "columns": COLUMNS})
+                                  "columns": COLUMNS, "modes": modes})
 
         res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"], chunk)
         if res.exit_code == EXIT_DONE or self.state == "done":

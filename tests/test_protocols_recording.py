@@ -39,6 +39,9 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
         assert len(snaps["peak"]["column_unloaded_strain"]) == 48
         assert f["snapshot_cage_pose"][1, 2] == pytest.approx(-s["axial_subsidence_mm"] * 1e-3,
                                                                abs=1e-4)
+        modes = f["modes"][:]
+        # FC: pre-load with only VL in force control, the ramp with all six
+        assert modes[0, 1:].tolist() == [0, 0, 1, 0, 0, 0] and (modes[1:-1, 1:] == 1).any(axis=0).all()
         steps = [d["name"] for d in documents(f, "steps")]
         assert "ramp" in steps and "return" in steps
 
