@@ -212,7 +212,9 @@ class Machine:
         self.rig_time_s += done * self.clock.tick_s
         if done:
             self.load[:] = raw[-1, 1:7]
+        # the setpoints where the waveforms stopped (their end, or earlier on an event)
+        tau_end = min(wf_end, done * self.clock.tick_s * self.clock.speedup)
         for a in range(6):
-            self.setpoint[a] = wfs[a].value_at(min(wf_end, seg[SG_TAU0] + ticks * self.clock.tick_s * self.clock.speedup))
+            self.setpoint[a] = wfs[a].value_at(tau_end)
         recorded = np.vstack(blocks) if blocks else np.zeros((0, NREC))
         return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall)
