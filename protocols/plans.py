@@ -33,6 +33,8 @@ PRELOAD_SETTLE = ("SI", 1.0, 0.2)
 #: Peak hold: VL within 2 N for 0.5 s; at most 60 s rig time.
 PEAK_SETTLE = ("SI", 2.0, 0.5)
 SETTLE_MAX_S = 60.0
+#: SOP 2 (BSJ): the flexion arm is jogged to 110 deg (vertical) to take the BSJ indenter.
+BSJ_FLEXION_ARM_DEG = 110.0
 #: Return to the start pose over this waveform time, then every axis within 10
 #: encoder counts of it for 0.05 s.
 RETURN_S = 10.0
@@ -73,7 +75,11 @@ def sop(setup: str, peak_n: float = 4000.0, preload_n: float = 10.0,
     for ax in AXES:
         yield ps.set_mode(ax, "displacement")
     yield ps.step("fixture set-up", "2", _fixture_text(setup))
-    yield ps.mount(setup, sample_id=sid)
+    if setup == "bsj":
+        # the arm is jogged before the indenter goes on; the pose datum is set after it
+        yield ps.mount(setup, sample_id=sid, flexion_arm_deg=BSJ_FLEXION_ARM_DEG)
+    else:
+        yield ps.mount(setup, sample_id=sid, indenter_arm="abduction")
     if setup == "bsj":
         yield ps.switch("coordinates", "cartesian")
     yield ps.step("specimen", "3", "foam/tube specimen inserted, implant centred with the jig")

@@ -29,7 +29,6 @@ class FixtureConfig:
     joint_friction: float = 0.08
     ball_radius_m: float = 0.0127
     stick_angle_rad: float = 1e-4
-    flexion_arm_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -104,8 +103,7 @@ def _fixture(t, name) -> FixtureConfig:
                           pushrod_length_m=_num(tt, sec, "pushrod_length_mm", 1.0, 1000.0) * 1e-3,
                           joint_friction=_num(tt, sec, "joint_friction", 0.0, 1.0),
                           ball_radius_m=_num(tt, sec, "ball_radius_mm", 0.1, 100.0) * 1e-3,
-                          stick_angle_rad=_num(tt, sec, "stick_angle_rad", 1e-7, 1e-2),
-                          flexion_arm_rad=math.radians(_num(tt, sec, "flexion_arm_deg", -180, 180)))
+                          stick_angle_rad=_num(tt, sec, "stick_angle_rad", 1e-7, 1e-2))
     return f
 
 
