@@ -74,9 +74,3 @@ def summarize(col: Collector, weak_side: int, reference_cage: np.ndarray | None 
                      for e in col.events]
     return out
 
-
-def curves(col: Collector) -> dict[str, np.ndarray]:
-    """Force vs axial and rotational subsidence over ramp and hold (SI arrays)."""
-    rec = col.recorded()
-    return {"time_s": rec[:, _I["time_s"]], "force_n": rec[:, _I["load_Fz_n"]],
-            "cage_z_m": rec[:, _I["cage_SI"]], "cage_fe_rad": rec[:, _I["cage_FE"]]}

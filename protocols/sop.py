@@ -55,7 +55,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     wall = time.perf_counter() - t0
     spec = rig.m.specimen
     ref = col.snapshots.get("reference", {}).get("cage_pose")
-    weak_side = getattr(getattr(spec, "params", None), "weak_side", -1)
+    weak_side = spec.weak_side
     summary = {"setup": setup, "specimen": specimen, "material": material}
     summary.update(summarize(col, weak_side, None if ref is None else np.asarray(ref)))
     peak = col.snapshots.get("peak", {}).get("cage_pose")

@@ -128,6 +128,12 @@ class CompiledSpecimen:
         return SpecimenState(cage_pose=self.cage_pose_of(self.arrays), wrench=self._wrench.copy(),
                              fields=self.fields_of(self.arrays))
 
+    @property
+    def weak_side(self) -> int:
+        """Sign of x of the weaker foam (rotation towards it is reported positive); a
+        model without a split keeps the default layout's -1."""
+        return -1
+
     def describe(self) -> dict:
         """Parameters for run metadata (plain JSON-able values)."""
         return {"name": self.name}

@@ -372,9 +372,10 @@ class WinklerSpecimen(CompiledSpecimen):
                 "column_xy_m": self.cols[:, :2].copy(),
                 "joint_tilt_rad": arrays[S_PHI:S_PHI + 2].copy()}
 
-    def rotation_towards_weak(self, cage_pose: np.ndarray) -> float:
-        """FE rotation (rad) of the cage, positive when the weak-foam side goes down."""
-        return float(cage_pose[4]) * self.params.weak_side
+    @property
+    def weak_side(self) -> int:
+        """-1 when the 20 PCF half lies at x < 0, +1 at x > 0."""
+        return self.params.weak_side
 
     def describe(self) -> dict:
         p = self.params

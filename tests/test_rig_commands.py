@@ -55,7 +55,8 @@ def test_unknown_setup_and_ilc_on_are_refused():
 def test_emergency_stop_holds_and_refuses_motion(rig):
     rig.set_mode("SI", "force", 0.0)
     rig.emergency_stop()
-    assert (rig.m.modes() == 0).all()
+    st = rig.status()
+    assert st["estopped"] and set(st["modes"].values()) == {"displacement"}
     with pytest.raises(RigError, match="emergency"):
         rig.jog("SI", -1e-4)
     rig.reset_emergency_stop()
