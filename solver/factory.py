@@ -1,4 +1,9 @@
-"""Specimens by name: `make("winkler" | "linear", ...)`, the rig's one way to build one."""
+"""Specimens by name: `make("winkler" | "linear", ...)`, the rig's one way to build one.
+
+The Winkler bed solves its fixture coupling (FC weld or BSJ friction joint) inside;
+the linear stand-in is a stiffness at the attachment point and has no fixture of its
+own (the same K under either set-up), which is what controller analysis needs.
+"""
 from __future__ import annotations
 
 import numpy as np
