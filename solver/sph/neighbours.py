@@ -1,0 +1,131 @@
+"""Neighbour search: particles sorted by cell, then a Verlet list with a skin.
+
+The list holds every pair closer than `cutoff` = 2 h_max + skin at build time, in
+compressed-sparse-row form (`start`, `index`), both directions. It stays valid as
+long as 2 (largest displacement since the build) + 2 (growth of h_max) <= skin, so
+it is rebuilt only then (`NeighbourList.needs_rebuild`). Sorting rows by cell
+index keeps neighbours close in memory, which the pair passes depend on.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+#: Cells per dimension are capped so a runaway particle cannot allocate a huge grid.
+MAX_CELLS = 1 << 22
+
+
+def cell_grid(x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Grid origin (3,), cells per axis (3,) int64 and cell size (m) covering `x`."""
+    lo = x.min(axis=0) - 1e-9
+    span = x.max(axis=0) - lo + 1e-9
+    size = cutoff
+    dims = np.maximum(1, np.ceil(span / size)).astype(np.int64)
+    while np.prod(dims) > MAX_CELLS:
+        size *= 1.5
+        dims = np.maximum(1, np.ceil(span / size)).astype(np.int64)
+    return lo, dims, size
+
+
+@njit(cache=True, parallel=True)
+def cell_index(x, lo, dims, size, out):
+    """Linear cell index (z-major) of every particle."""
+    for i in prange(x.shape[0]):
+        cx = min(int((x[i, 0] - lo[0]) / size), dims[0] - 1)
+        cy = min(int((x[i, 1] - lo[1]) / size), dims[1] - 1)
+        cz = min(int((x[i, 2] - lo[2]) / size), dims[2] - 1)
+        out[i] = (cz * dims[1] + cy) * dims[0] + cx
+
+
+@njit(cache=True)
+def cell_starts(cells_sorted, ncell):
+    """First row of each cell in a cell-sorted particle array (ncell + 1,)."""
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for c in cells_sorted:
+        start[c + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    return start
+
+
+@njit(cache=True, parallel=True)
+def _scan(x, cells, cstart, dims, cutoff2, counts, offsets, index, fill):
+    """Count (fill=False) or write (fill=True) the neighbours of every particle."""
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    for i in prange(x.shape[0]):
+        c = cells[i]
+        cx = c % nx
+        cy = (c // nx) % ny
+        cz = c // (nx * ny)
+        k = offsets[i] if fill else 0
+        for dz in range(-1, 2):
+            z = cz + dz
+            if z < 0 or z >= nz:
+                continue
+            for dy in range(-1, 2):
+                y = cy + dy
+                if y < 0 or y >= ny:
+                    continue
+                for dx in range(-1, 2):
+                    xx = cx + dx
+                    if xx < 0 or xx >= nx:
+                        continue
+                    cc = (z * ny + y) * nx + xx
+                    for j in range(cstart[cc], cstart[cc + 1]):
+                        if j == i:
+                            continue
+                        rx = x[i, 0] - x[j, 0]
+                        ry = x[i, 1] - x[j, 1]
+                        rz = x[i, 2] - x[j, 2]
+                        if rx * rx + ry * ry + rz * rz < cutoff2:
+                            if fill:
+                                index[k] = j
+                            k += 1
+        if not fill:
+            counts[i] = k
+
+
+@dataclass
+class NeighbourList:
+    """CSR neighbour list: neighbours of i are index[start[i]:start[i+1]]."""
+
+    start: np.ndarray
+    index: np.ndarray
+    cutoff: float
+    skin: float
+    h_max: float
+    x_ref: np.ndarray
+
+    def needs_rebuild(self, h_max: float, max_disp: float) -> bool:
+        """True when a pair closer than 2 h could be missing from the list."""
+        return 2.0 * max_disp + 2.0 * max(0.0, h_max - self.h_max) > self.skin
+
+    @property
+    def mean_neighbours(self) -> float:
+        return self.index.size / max(1, self.start.size - 1)
+
+
+def build(x: np.ndarray, h_max: float, skin: float) -> tuple[np.ndarray, NeighbourList]:
+    """Sort order by cell and the neighbour list of the sorted positions `x[order]`.
+
+    The caller must reorder its particle arrays by `order` before using the list."""
+    cutoff = 2.0 * h_max + skin
+    lo, dims, size = cell_grid(x, cutoff)
+    cells = np.empty(x.shape[0], dtype=np.int64)
+    cell_index(x, lo, dims, size, cells)
+    order = np.argsort(cells, kind="stable")
+    xs = np.ascontiguousarray(x[order])
+    cells = np.ascontiguousarray(cells[order])
+    cstart = cell_starts(cells, int(np.prod(dims)))
+    n = x.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    dummy = np.zeros(1, dtype=np.int64)
+    _scan(xs, cells, cstart, dims, cutoff * cutoff, counts, dummy, dummy, False)
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    index = np.empty(int(start[-1]), dtype=np.int64)
+    _scan(xs, cells, cstart, dims, cutoff * cutoff, counts, start, index, True)
+    return order, NeighbourList(start=start, index=index, cutoff=cutoff, skin=skin,
+                                h_max=h_max, x_ref=xs)

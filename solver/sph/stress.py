@@ -1,0 +1,191 @@
+"""Per-particle update after the velocity-gradient pass: density, smoothing length,
+objective stress update through the material library, artificial stress, sound speed.
+
+Objectivity: the stress is first rotated by the Hughes-Winget increment
+Q = (I - W dt/2)^-1 (I + W dt/2), W the spin (skew part of L), which integrates the
+Jaumann rate and is exactly orthogonal, so a rigid rotation keeps the stress
+magnitude to round-off; then `update_point` applies the small-strain increment
+D dt (tensorial Voigt) in the rotated frame.
+Density follows the continuity equation exactly for a constant rate,
+rho <- rho exp(-tr D dt), and h = h0 (rho0 / rho)^(1/3) keeps the neighbour count
+constant as a foam crushes.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from solver.materials.kernels import update_point
+from solver.materials.layout import P_G, P_K, ST_NOT_CONVERGED
+
+from .reduce import chunk_bounds
+
+
+@njit(cache=True)
+def rotate_jaumann(sig, w01, w02, w12, dt, out):
+    """out = Q sigma Q^T with the Hughes-Winget rotation Q = (I - A/2)^-1 (I + A/2),
+    A = W dt, W the spin with W[0,1] = w01, W[0,2] = w02, W[1,2] = w12 (1/s).
+
+    Cayley form for S = A/2 = [[0, a, b], [-a, 0, c], [-b, -c, 0]]:
+    Q = I + 2 (S + S^2) / (1 + a^2 + b^2 + c^2). Scalars only: this runs per particle."""
+    a = 0.5 * dt * w01
+    b = 0.5 * dt * w02
+    c = 0.5 * dt * w12
+    f = 2.0 / (1.0 + a * a + b * b + c * c)
+    # S^2 entries
+    s00 = -a * a - b * b
+    s11 = -a * a - c * c
+    s22 = -b * b - c * c
+    s01 = -b * c
+    s02 = a * c
+    s12 = -a * b
+    q00 = 1.0 + f * s00
+    q01 = f * (a + s01)
+    q02 = f * (b + s02)
+    q10 = f * (-a + s01)
+    q11 = 1.0 + f * s11
+    q12 = f * (c + s12)
+    q20 = f * (-b + s02)
+    q21 = f * (-c + s12)
+    q22 = 1.0 + f * s22
+    x00, x11, x22, x01, x12, x20 = sig[0], sig[1], sig[2], sig[3], sig[4], sig[5]
+    # T = Q sigma
+    t00 = q00 * x00 + q01 * x01 + q02 * x20
+    t01 = q00 * x01 + q01 * x11 + q02 * x12
+    t02 = q00 * x20 + q01 * x12 + q02 * x22
+    t10 = q10 * x00 + q11 * x01 + q12 * x20
+    t11 = q10 * x01 + q11 * x11 + q12 * x12
+    t12 = q10 * x20 + q11 * x12 + q12 * x22
+    t20 = q20 * x00 + q21 * x01 + q22 * x20
+    t21 = q20 * x01 + q21 * x11 + q22 * x12
+    t22 = q20 * x20 + q21 * x12 + q22 * x22
+    # out = T Q^T
+    out[0] = t00 * q00 + t01 * q01 + t02 * q02
+    out[1] = t10 * q10 + t11 * q11 + t12 * q12
+    out[2] = t20 * q20 + t21 * q21 + t22 * q22
+    out[3] = t00 * q10 + t01 * q11 + t02 * q12
+    out[4] = t10 * q20 + t11 * q21 + t12 * q22
+    out[5] = t20 * q00 + t21 * q01 + t22 * q02
+
+
+@njit(cache=True)
+def symmetric_eigen(m, vals, vecs):
+    """Eigenvalues and eigenvectors (columns) of a symmetric 3x3 by cyclic Jacobi."""
+    a = m.copy()
+    for r in range(3):
+        for k in range(3):
+            vecs[r, k] = 1.0 if r == k else 0.0
+    for _ in range(30):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        if off <= 1e-30 * (a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2) + 1e-300:
+            break
+        for p in range(2):
+            for r in range(p + 1, 3):
+                if a[p, r] == 0.0:
+                    continue
+                th = 0.5 * (a[r, r] - a[p, p]) / a[p, r]
+                t = (1.0 if th >= 0.0 else -1.0) / (abs(th) + math.sqrt(th * th + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(3):
+                    akp = a[k, p]
+                    akr = a[k, r]
+                    a[k, p] = c * akp - s * akr
+                    a[k, r] = s * akp + c * akr
+                for k in range(3):
+                    apk = a[p, k]
+                    ark = a[r, k]
+                    a[p, k] = c * apk - s * ark
+                    a[r, k] = s * apk + c * ark
+                for k in range(3):
+                    vkp = vecs[k, p]
+                    vkr = vecs[k, r]
+                    vecs[k, p] = c * vkp - s * vkr
+                    vecs[k, r] = s * vkp + c * vkr
+    for k in range(3):
+        vals[k] = a[k, k]
+
+
+@njit(cache=True)
+def artificial_stress(sig, rho, eps, out):
+    """Gray-Monaghan-Swift artificial stress / rho^2 (Voigt) of one particle; True if
+    non-zero. Only tensile principal stresses get a repulsive counterpart."""
+    # Cheap bound first: no principal stress can be tensile if every Gershgorin disc
+    # lies below zero, the usual case in a crushing foam.
+    g0 = sig[0] + abs(sig[3]) + abs(sig[5])
+    g1 = sig[1] + abs(sig[3]) + abs(sig[4])
+    g2 = sig[2] + abs(sig[4]) + abs(sig[5])
+    for k in range(6):
+        out[k] = 0.0
+    if g0 <= 0.0 and g1 <= 0.0 and g2 <= 0.0:
+        return False
+    m = np.array(((sig[0], sig[3], sig[5]), (sig[3], sig[1], sig[4]), (sig[5], sig[4], sig[2])))
+    vals = np.empty(3)
+    vecs = np.empty((3, 3))
+    symmetric_eigen(m, vals, vecs)
+    any_t = False
+    for a in range(3):
+        if vals[a] > 0.0:
+            any_t = True
+            ra = -eps * vals[a] / (rho * rho)
+            e0, e1, e2 = vecs[0, a], vecs[1, a], vecs[2, a]
+            out[0] += ra * e0 * e0
+            out[1] += ra * e1 * e1
+            out[2] += ra * e2 * e2
+            out[3] += ra * e0 * e1
+            out[4] += ra * e1 * e2
+            out[5] += ra * e2 * e0
+    return any_t
+
+
+@njit(cache=True, parallel=True)
+def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds, par, ceps,
+                     csig, cn, eps_as, srho2, rstress, has_r, csound, nchunk, bad):
+    """Advance density, h, stress and material state of every particle by dt (s).
+
+    Writes srho2 = sigma / rho^2, the artificial stress, csound = sqrt(M / rho) and
+    eint += V sigma : D dt (J). bad[c] receives the first particle (row) of chunk c
+    whose stress update did not converge, else -1."""
+    n = rho.shape[0]
+    for c in prange(nchunk):
+        lo, hi = chunk_bounds(n, nchunk, c)
+        bad[c] = -1
+        rot = np.empty(6)
+        deps = np.empty(6)
+        out = np.empty(6)
+        for i in range(lo, hi):
+            d00 = L[i, 0]
+            d11 = L[i, 4]
+            d22 = L[i, 8]
+            d01 = 0.5 * (L[i, 1] + L[i, 3])
+            d12 = 0.5 * (L[i, 5] + L[i, 7])
+            d20 = 0.5 * (L[i, 6] + L[i, 2])
+            rotate_jaumann(sig[i], 0.5 * (L[i, 1] - L[i, 3]), 0.5 * (L[i, 2] - L[i, 6]),
+                           0.5 * (L[i, 5] - L[i, 7]), dt, rot)
+            deps[0] = d00 * dt
+            deps[1] = d11 * dt
+            deps[2] = d22 * dt
+            deps[3] = d01 * dt
+            deps[4] = d12 * dt
+            deps[5] = d20 * dt
+            m = mat[i]
+            status = update_point(kinds[m], par[m], ceps[m], csig[m], cn[m], rot, deps,
+                                  state[i], out)
+            if status == ST_NOT_CONVERGED and bad[c] < 0:
+                bad[c] = i
+            vol = mass[i] / rho[i]
+            work = 0.0
+            for k in range(6):
+                wk = 1.0 if k < 3 else 2.0
+                work += wk * 0.5 * (rot[k] + out[k]) * deps[k]
+                sig[i, k] = out[k]
+            eint[i] += vol * work
+            rho[i] = rho[i] * math.exp(-(d00 + d11 + d22) * dt)
+            h[i] = h0[i] * (rho0[i] / rho[i]) ** (1.0 / 3.0)
+            r2 = rho[i] * rho[i]
+            for k in range(6):
+                srho2[i, k] = out[k] / r2
+            has_r[i] = eps_as > 0.0 and artificial_stress(out, rho[i], eps_as, rstress[i])
+            csound[i] = math.sqrt((par[m, P_K] + 4.0 / 3.0 * par[m, P_G]) / rho[i])
