@@ -1,6 +1,6 @@
 """The particle-surface contact law shared by walls and rigid bodies.
 
-A particle of radius r (half its current spacing) touches a surface when its
+A particle of radius r (half its initial spacing) touches a surface when its
 signed distance phi < r; the penetration g = r - phi gives a penalty normal force
     F_n = max(0, k g - c v_n),   k = f_k M dx0,   c = 2 zeta sqrt(k m),
 with M the particle's P-wave modulus, so the contact spring is f_k times as stiff
@@ -37,5 +37,7 @@ def contact_force(g, n0, n1, n2, u0, u1, u2, k, c, mu, m, dt, eta):
 
 @njit(cache=True, inline="always")
 def particle_radius(dx0, h, h0):
-    """Contact radius (m): half the current spacing, shrinking as the particle densifies."""
-    return 0.5 * dx0 * h / h0
+    """Contact radius (m): half the initial spacing. Not shrunk with density: a foam
+    crushed against a wall densifies along the load, not across it, and an
+    isotropic shrink would let the particles slide into the gap it opens."""
+    return 0.5 * dx0

@@ -12,7 +12,10 @@ Continuity: d rho_i / dt = -rho_i tr L_i.
 
 Momentum (symmetric, so it conserves linear momentum pair by pair):
     dv_i/dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I
-                         + f_ij^n (R_i + R_j)) . grad_i W_ij
+                         + f_ij^n (R_i + R_j)) . (B_i + B_j)/2 grad_i W_ij
+The pair-averaged correction (Bonet & Lok 1999) restores the missing kernel
+moment next to walls and free surfaces, where a plain sum underestimates the
+stress divergence (a confined bar carries waves ~20 % slow without it).
 with Monaghan viscosity Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij,
 mu_ij = h_ij (v_ij . r) / (r^2 + 0.01 h_ij^2) when approaching, and the
 Gray-Monaghan-Swift artificial stress R (already divided by rho^2) with
@@ -31,6 +34,9 @@ from .kernel import dw_dr_over_r, w
 
 #: Fast-math flags without 'nnan'/'ninf': vectorises, keeps NaN checks meaningful.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+#: Smallest determinant of the kernel moment matrix that is still inverted: a
+#: corner particle of a thin bar has ~0.02; an isolated one tends to 0.
+DET_MIN = 1e-3
 
 
 @njit(cache=True, inline="always")
@@ -38,10 +44,10 @@ def _correction(m00, m11, m22, m01, m12, m20):
     """Inverse of the symmetric moment matrix, or the identity when ill-conditioned.
 
     Returns the 9 entries b00..b22 row by row. A particle with too few neighbours
-    (det < 0.1) keeps the plain gradient rather than amplifying noise."""
+    (det < DET_MIN) keeps the plain gradient rather than amplifying noise."""
     det = (m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m20)
            + m20 * (m01 * m12 - m11 * m20))
-    if not (det > 0.1):
+    if not (det > DET_MIN):
         return 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     inv = 1.0 / det
     b00 = (m11 * m22 - m12 * m12) * inv
@@ -54,8 +60,9 @@ def _correction(m00, m11, m22, m01, m12, m20):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def velocity_gradient(x, v, mass, rho, h, start, index, correct, L):
-    """Write L (n, 9), row-major d v_a / d x_b (1/s), for every particle."""
+def velocity_gradient(x, v, mass, rho, h, start, index, correct, L, B):
+    """Write L (n, 9), row-major d v_a / d x_b (1/s), and the correction matrix B
+    (n, 6, Voigt order of a symmetric matrix) of every particle."""
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
@@ -92,6 +99,12 @@ def velocity_gradient(x, v, mass, rho, h, start, index, correct, L):
             b00, b01, b02, b10, b11, b12, b20, b21, b22 = _correction(m00, m11, m22, m01, m12, m20)
         else:
             b00, b01, b02, b10, b11, b12, b20, b21, b22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        B[i, 0] = b00
+        B[i, 1] = b11
+        B[i, 2] = b22
+        B[i, 3] = b01
+        B[i, 4] = b12
+        B[i, 5] = b02
         L[i, 0] = l00 * b00 + l01 * b10 + l02 * b20
         L[i, 1] = l00 * b01 + l01 * b11 + l02 * b21
         L[i, 2] = l00 * b02 + l01 * b12 + l02 * b22
@@ -104,12 +117,14 @@ def velocity_gradient(x, v, mass, rho, h, start, index, correct, L):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
+def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, B, start, index,
                   alpha, beta, n_exp, acc):
     """Write the SPH acceleration (n, 3) in m/s^2 from stress, viscosity, artificial stress.
 
     srho2 (n, 6): sigma / rho^2 (Voigt); rstress (n, 6): artificial stress / rho^2;
-    has_r (n,) bool: particle has a non-zero artificial stress; csound (n,) m/s."""
+    has_r (n,) bool: particle has a non-zero artificial stress; csound (n,) m/s;
+    B (n, 6): correction matrices; the pair uses (B_i + B_j)/2, symmetric in i and j,
+    so forces stay antisymmetric and linear momentum is conserved exactly."""
     for i in prange(x.shape[0]):
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
@@ -118,6 +133,7 @@ def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start,
         ci = csound[i]
         rhoi = rho[i]
         a0 = a1 = a2 = 0.0
+        c00, c11, c22, c01, c12, c02 = B[i, 0], B[i, 1], B[i, 2], B[i, 3], B[i, 4], B[i, 5]
         for k in range(start[i], start[i + 1]):
             j = index[k]
             r0 = xi0 - x[j, 0]
@@ -153,10 +169,14 @@ def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start,
                 t3 += f * (rstress[i, 3] + rstress[j, 3])
                 t4 += f * (rstress[i, 4] + rstress[j, 4])
                 t5 += f * (rstress[i, 5] + rstress[j, 5])
-            # Voigt (xx, yy, zz, xy, yz, zx) times r, weighted by m_j F
-            a0 += fw * (t0 * r0 + t3 * r1 + t5 * r2)
-            a1 += fw * (t3 * r0 + t1 * r1 + t4 * r2)
-            a2 += fw * (t5 * r0 + t4 * r1 + t2 * r2)
+            # corrected gradient direction g = (B_i + B_j)/2 r
+            g0 = 0.5 * ((c00 + B[j, 0]) * r0 + (c01 + B[j, 3]) * r1 + (c02 + B[j, 5]) * r2)
+            g1 = 0.5 * ((c01 + B[j, 3]) * r0 + (c11 + B[j, 1]) * r1 + (c12 + B[j, 4]) * r2)
+            g2 = 0.5 * ((c02 + B[j, 5]) * r0 + (c12 + B[j, 4]) * r1 + (c22 + B[j, 2]) * r2)
+            # Voigt (xx, yy, zz, xy, yz, zx) times g, weighted by m_j F
+            a0 += fw * (t0 * g0 + t3 * g1 + t5 * g2)
+            a1 += fw * (t3 * g0 + t1 * g1 + t4 * g2)
+            a2 += fw * (t5 * g0 + t4 * g1 + t2 * g2)
         acc[i, 0] = a0
         acc[i, 1] = a1
         acc[i, 2] = a2

@@ -122,6 +122,7 @@ class Simulation:
         self.kinetic_j = 0.0
         n = particles.n
         self.L = np.zeros((n, 9))
+        self.B = np.zeros((n, 6))
         self.srho2 = np.zeros((n, 6))
         self.rstress = np.zeros((n, 6))
         self.has_r = np.zeros(n, dtype=np.bool_)
@@ -166,7 +167,7 @@ class Simulation:
         skin = self.num.skin_factor * float(self.p.dx0.min())
         order, self.nl = neighbours.build(self.p.x, float(self.p.h.max()), skin)
         self.p.permute(order)
-        for name in ("L", "srho2", "rstress", "has_r", "acc", "csound"):
+        for name in ("L", "B", "srho2", "rstress", "has_r", "acc", "csound"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         self.rebuilds += 1
 
@@ -175,7 +176,7 @@ class Simulation:
         """Velocity gradient, density, h and stress of every particle over dt (s)."""
         p, t = self.p, self.table
         velocity_gradient(p.x, p.v, p.mass, p.rho, p.h, self.nl.start, self.nl.index,
-                          self.num.kernel_correction, self.L)
+                          self.num.kernel_correction, self.L, self.B)
         update_particles(self.L, dt, p.rho, p.rho0, p.h0, p.h, p.mass, p.sig, p.state, p.mat,
                          p.eint, t.kinds, t.par, t.ceps, t.csig, t.cn, self.num.artificial_stress,
                          self.srho2, self.rstress, self.has_r, self.csound, NCHUNK, self._bad)
@@ -183,7 +184,7 @@ class Simulation:
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
         accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
-                      self.csound, self.nl.start, self.nl.index, num.alpha, num.beta,
+                      self.csound, self.B, self.nl.start, self.nl.index, num.alpha, num.beta,
                       num.artificial_stress_exponent, self.acc)
         power = 0.0
         if self.walls:
@@ -218,6 +219,8 @@ class Simulation:
                 num.cfl, NCHUNK, self._adv)
         for body in self.bodies:
             body.advance(self.t, dt)
+        for wall in self.walls:
+            wall.point = wall.point + dt * wall.velocity
         self.t += dt
         self.steps += 1
         a = self._adv
@@ -272,7 +275,6 @@ class Simulation:
         self.p = parts.copy()
         for b, (pos, rot, vel, om, con) in zip(self.bodies, bstate):
             b.position, b.rotation, b.velocity, b.omega, b.contact = pos, rot, vel, om, con
-        self.L = np.zeros((self.p.n, 9))
         self.nl = None
         self._rebuild()
         self.csound = self._sound_speed()
