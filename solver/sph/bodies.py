@@ -24,7 +24,7 @@ from numba import njit, prange
 
 from solver.materials.layout import P_G, P_K
 
-from .contact import contact_force, particle_radius
+from .contact import contact_force, particle_radius, penalty_constants
 from .errors import SPHInputError
 from .reduce import chunk_bounds
 from .shapes import BOX, CONE_CYLINDER, CYLINDER, shape_sdf
@@ -204,7 +204,7 @@ def pack(bodies: list[RigidBody]):
 
 
 @njit(cache=True, parallel=True)
-def body_contacts(x, v, mass, dx0, h, h0, mat, par, bkind, bpar, bpos, brot, bvel, bom, bmu,
+def body_contacts(x, v, mass, dx0, mat, par, bkind, bpar, bpos, brot, bvel, bom, bmu,
                   k_factor, zeta, eta, dt, nchunk, acc, buf):
     """Add body contact accelerations to acc; buf[c, b] = NSUM contact sums of chunk c."""
     n = x.shape[0]
@@ -215,7 +215,7 @@ def body_contacts(x, v, mass, dx0, h, h0, mat, par, bkind, bpar, bpos, brot, bve
             for k in range(NSUM):
                 buf[c, b, k] = 0.0
         for i in range(lo, hi):
-            r = particle_radius(dx0[i], h[i], h0[i])
+            r = particle_radius(dx0[i])
             for b in range(nb):
                 d0 = x[i, 0] - bpos[b, 0]
                 d1 = x[i, 1] - bpos[b, 1]
@@ -239,9 +239,9 @@ def body_contacts(x, v, mass, dx0, h, h0, mat, par, bkind, bpar, bpos, brot, bve
                 s2 = bvel[b, 2] + bom[b, 0] * d1 - bom[b, 1] * d0
                 m = mass[i]
                 mid = mat[i]
-                kc = k_factor * (par[mid, P_K] + 4.0 / 3.0 * par[mid, P_G]) * dx0[i]
-                cc = 2.0 * zeta * np.sqrt(kc * m)
-                f0, f1, f2, fn = contact_force(g, n0, n1, n2, v[i, 0] - s0, v[i, 1] - s1,
+                kc, cc = penalty_constants(k_factor, zeta,
+                                           par[mid, P_K] + 4.0 / 3.0 * par[mid, P_G], dx0[i], m)
+                f0, f1, f2, fn = contact_force(g, 0.0, n0, n1, n2, v[i, 0] - s0, v[i, 1] - s1,
                                                v[i, 2] - s2, kc, cc, bmu[b], m, dt, eta)
                 acc[i, 0] += f0 / m
                 acc[i, 1] += f1 / m

@@ -18,11 +18,14 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def contact_force(g, n0, n1, n2, u0, u1, u2, k, c, mu, m, dt, eta):
-    """Force (N) on a particle with penetration g (m) along unit normal n (pointing
-    out of the surface, into the particle) and velocity u relative to the surface (m/s)."""
+def contact_force(g, fb, n0, n1, n2, u0, u1, u2, k, c, mu, m, dt, eta):
+    """Force (N) on a particle with penetration g (m; the penalty acts if > 0) along
+    unit normal n (pointing out of the surface, into the particle), moving at u
+    relative to the surface (m/s). fb (N, >= 0) is a normal push the surface
+    already exerts by other means (wall ghosts); it counts towards friction only."""
     un = u0 * n0 + u1 * n1 + u2 * n2
-    fn = k * g - c * un
+    fp = max(0.0, k * g - c * un) if g > 0.0 else 0.0
+    fn = fp + fb
     if fn <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     t0 = u0 - un * n0
@@ -32,12 +35,19 @@ def contact_force(g, n0, n1, n2, u0, u1, u2, k, c, mu, m, dt, eta):
     ft = 0.0
     if ut > 0.0 and mu > 0.0:
         ft = min(mu * fn, eta * m * ut / dt) / ut
-    return fn * n0 - ft * t0, fn * n1 - ft * t1, fn * n2 - ft * t2, fn
+    return fp * n0 - ft * t0, fp * n1 - ft * t1, fp * n2 - ft * t2, fn
 
 
 @njit(cache=True, inline="always")
-def particle_radius(dx0, h, h0):
+def particle_radius(dx0):
     """Contact radius (m): half the initial spacing. Not shrunk with density: a foam
     crushed against a wall densifies along the load, not across it, and an
     isotropic shrink would let the particles slide into the gap it opens."""
     return 0.5 * dx0
+
+
+@njit(cache=True, inline="always")
+def penalty_constants(k_factor, zeta, pmod, dx0, m):
+    """Penalty stiffness (N/m) and damping (N s/m) of one particle's contact."""
+    kc = k_factor * pmod * dx0
+    return kc, 2.0 * zeta * math.sqrt(kc * m)

@@ -2,7 +2,7 @@
 
 A step (symplectic Euler, velocities at the start of the step drive the strain):
  1. rebuild the neighbour list (and re-sort by cell) only when the skin is used up;
- 2. velocity gradient and continuity (forces.velocity_gradient);
+ 2. velocity gradient over real neighbours and wall ghosts (forces, ghosts);
  3. density, h, objective stress update, artificial stress (stress.update_particles);
  4. accelerations from stress, viscosity, artificial stress (forces.accelerations);
  5. wall and body contacts, summed into wrenches (walls, bodies);
@@ -24,7 +24,8 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import accelerations, velocity_gradient
+from .forces import NVG, accelerations, finish_gradient, ghost_accelerations, gradient_sums
+from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
 from .particles import Particles
@@ -122,7 +123,8 @@ class Simulation:
         self.kinetic_j = 0.0
         n = particles.n
         self.L = np.zeros((n, 9))
-        self.B = np.zeros((n, 6))
+        self.gsum = np.zeros((n, NVG))
+        self.aw = np.zeros((n, len(self.walls), 3))
         self.srho2 = np.zeros((n, 6))
         self.rstress = np.zeros((n, 6))
         self.has_r = np.zeros(n, dtype=np.bool_)
@@ -167,29 +169,63 @@ class Simulation:
         skin = self.num.skin_factor * float(self.p.dx0.min())
         order, self.nl = neighbours.build(self.p.x, float(self.p.h.max()), skin)
         self.p.permute(order)
-        for name in ("L", "B", "srho2", "rstress", "has_r", "acc", "csound"):
+        for name in ("L", "gsum", "aw", "srho2", "rstress", "has_r", "acc", "csound"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         self.rebuilds += 1
+        self._packed_walls = walls_mod.pack(self.walls)
+        self._wall_ref = self._packed_walls[0].copy()
+        wp, wn, _, _ = self._packed_walls
+        self.ghosts = Ghosts.select(self.p.x, wp, wn, self.nl.cutoff)
+        self._mirror_kinematics()
+        self.gstart, self.gindex = neighbours.cross_pairs(self.p.x, self.ghosts.x, self.nl.cutoff)
+
+    def _mirror_kinematics(self) -> None:
+        p, g = self.p, self.ghosts
+        if g.n == 0:
+            return
+        wp, wn, wv, _ = self._packed_walls
+        mirror_kinematics(p.x, p.v, p.mass, p.rho, p.h, p.dx0, wp, wn, wv, g.parent, g.wall,
+                          g.x, g.v, g.mass, g.rho, g.h, g.dx0)
+
+    def _wall_shift(self) -> float:
+        """Largest wall displacement (m) since the last rebuild (ghosts move twice as much)."""
+        if not self.walls:
+            return 0.0
+        return float(np.abs(self._packed_walls[0] - self._wall_ref).max()) * 2.0
 
     # -- the step ------------------------------------------------------------
     def update_stress(self, dt: float) -> None:
         """Velocity gradient, density, h and stress of every particle over dt (s)."""
-        p, t = self.p, self.table
-        velocity_gradient(p.x, p.v, p.mass, p.rho, p.h, self.nl.start, self.nl.index,
-                          self.num.kernel_correction, self.L, self.B)
+        p, t, g = self.p, self.table, self.ghosts
+        self._packed_walls = walls_mod.pack(self.walls)
+        self._mirror_kinematics()
+        gradient_sums(p.x, p.v, p.h, p.x, p.v, p.mass, p.rho, p.h, self.nl.start, self.nl.index,
+                      True, self.gsum)
+        if g.n:
+            gradient_sums(p.x, p.v, p.h, g.x, g.v, g.mass, g.rho, g.h, self.gstart, self.gindex,
+                          False, self.gsum)
+        finish_gradient(self.gsum, self.num.kernel_correction, self.L)
         update_particles(self.L, dt, p.rho, p.rho0, p.h0, p.h, p.mass, p.sig, p.state, p.mat,
                          p.eint, t.kinds, t.par, t.ceps, t.csig, t.cn, self.num.artificial_stress,
                          self.srho2, self.rstress, self.has_r, self.csound, NCHUNK, self._bad)
+        if g.n:
+            mirror_stress(self.srho2, self.rstress, self.has_r, self.csound, self._packed_walls[1],
+                          g.parent, g.wall, g.srho2, g.rstress, g.has_r, g.csound)
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
         accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
-                      self.csound, self.B, self.nl.start, self.nl.index, num.alpha, num.beta,
+                      self.csound, self.nl.start, self.nl.index, num.alpha, num.beta,
                       num.artificial_stress_exponent, self.acc)
         power = 0.0
         if self.walls:
-            wp, wn, wv, wmu = walls_mod.pack(self.walls)
-            walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.h, p.h0, p.mat, self.table.par,
+            g = self.ghosts
+            wp, wn, wv, wmu = self._packed_walls
+            ghost_accelerations(p.x, p.v, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
+                                self.csound, g.x, g.v, g.mass, g.rho, g.h, g.dx0, g.srho2,
+                                g.rstress, g.has_r, g.csound, g.wall, self.gstart, self.gindex,
+                                num.alpha, num.beta, num.artificial_stress_exponent, self.aw)
+            walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par, self.aw,
                                     wp, wn, wv, wmu, num.contact_stiffness_factor,
                                     num.contact_damping_ratio, num.friction_stop_fraction, dt,
                                     NCHUNK, self.acc, self._wbuf)
@@ -198,7 +234,7 @@ class Simulation:
             power += float(sums[: len(self.walls), 3].sum())
         if self.bodies:
             packed = bodies_mod.pack(self.bodies)
-            bodies_mod.body_contacts(p.x, p.v, p.mass, p.dx0, p.h, p.h0, p.mat, self.table.par,
+            bodies_mod.body_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par,
                                      *packed, num.contact_stiffness_factor,
                                      num.contact_damping_ratio, num.friction_stop_fraction, dt,
                                      NCHUNK, self.acc, self._bbuf)
@@ -234,7 +270,7 @@ class Simulation:
         if fail is not None:
             good = self._restore()
             raise SimulationError(self.steps, fail.particle, fail.quantity, fail.detail, good)
-        max_disp = math.sqrt(float(a[:, A_DISP2].max()))
+        max_disp = math.sqrt(float(a[:, A_DISP2].max())) + self._wall_shift()
         if self.nl.needs_rebuild(float(a[:, A_HMAX].max()), max_disp):
             self._rebuild()
         if self.steps % num.checkpoint_every == 0:

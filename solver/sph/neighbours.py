@@ -87,6 +87,54 @@ def _scan(x, cells, cstart, dims, cutoff2, counts, offsets, index, fill):
             counts[i] = k
 
 
+@njit(cache=True, parallel=True)
+def _scan_cross(xt, xs_sorted, src_order, lo, dims, size, cstart, cutoff2, counts, offsets,
+                index, fill):
+    """Count or write, for each target, the sources (original indices) within the cutoff."""
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    for i in prange(xt.shape[0]):
+        cx = min(max(int((xt[i, 0] - lo[0]) / size), 0), nx - 1)
+        cy = min(max(int((xt[i, 1] - lo[1]) / size), 0), ny - 1)
+        cz = min(max(int((xt[i, 2] - lo[2]) / size), 0), nz - 1)
+        k = offsets[i] if fill else 0
+        for z in range(max(cz - 1, 0), min(cz + 2, nz)):
+            for y in range(max(cy - 1, 0), min(cy + 2, ny)):
+                for xx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                    cc = (z * ny + y) * nx + xx
+                    for jj in range(cstart[cc], cstart[cc + 1]):
+                        rx = xt[i, 0] - xs_sorted[jj, 0]
+                        ry = xt[i, 1] - xs_sorted[jj, 1]
+                        rz = xt[i, 2] - xs_sorted[jj, 2]
+                        if rx * rx + ry * ry + rz * rz < cutoff2:
+                            if fill:
+                                index[k] = src_order[jj]
+                            k += 1
+        if not fill:
+            counts[i] = k
+
+
+def cross_pairs(xt: np.ndarray, xs: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """CSR (start, index) of the sources `xs` within `cutoff` (m) of each target `xt`."""
+    n = xt.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    if xs.shape[0] == 0:
+        return start, np.zeros(0, dtype=np.int64)
+    lo, dims, size = cell_grid(np.concatenate([xt, xs]), cutoff)
+    cells = np.empty(xs.shape[0], dtype=np.int64)
+    cell_index(xs, lo, dims, size, cells)
+    order = np.argsort(cells, kind="stable")
+    xs_sorted = np.ascontiguousarray(xs[order])
+    cstart = cell_starts(np.ascontiguousarray(cells[order]), int(np.prod(dims)))
+    counts = np.zeros(n, dtype=np.int64)
+    dummy = np.zeros(1, dtype=np.int64)
+    args = (xt, xs_sorted, order.astype(np.int64), lo, dims, size, cstart, cutoff * cutoff)
+    _scan_cross(*args, counts, dummy, dummy, False)
+    np.cumsum(counts, out=start[1:])
+    index = np.empty(int(start[-1]), dtype=np.int64)
+    _scan_cross(*args, counts, start, index, True)
+    return start, index
+
+
 @dataclass
 class NeighbourList:
     """CSR neighbour list: neighbours of i are index[start[i]:start[i+1]]."""

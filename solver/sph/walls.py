@@ -1,5 +1,9 @@
 """Rigid planar walls: a point and a unit normal pointing into the specimen.
 
+The wall's normal traction comes from the mirror ghosts (ghosts.py); a penalty
+spring (contact.py) backs it up against penetration and Coulomb friction acts
+on the sum of both.
+
 The study's confinement is five walls (bottom and four sides, top free); a wall
 can also move with a prescribed velocity (a platen). Forces on each wall are
 summed per step for output and for the quasi-static energy balance.
@@ -13,7 +17,7 @@ from numba import njit, prange
 
 from solver.materials.layout import P_G, P_K
 
-from .contact import contact_force, particle_radius
+from .contact import contact_force, particle_radius, penalty_constants
 from .errors import SPHInputError
 from .reduce import chunk_bounds
 
@@ -61,10 +65,12 @@ def pack(walls: list[Wall]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 
 @njit(cache=True, parallel=True)
-def wall_contacts(x, v, mass, dx0, h, h0, mat, par, wp, wn, wv, wmu, k_factor, zeta, eta,
-                  dt, nchunk, acc, buf):
-    """Add wall contact accelerations to acc; buf[c, w] = (force on wall (3) N,
-    power into the particles W) summed over chunk c."""
+def wall_contacts(x, v, mass, dx0, mat, par, aw, wp, wn, wv, wmu, k_factor, zeta, eta, dt,
+                  nchunk, acc, buf):
+    """Add the ghost accelerations aw (n, nwall, 3) and the wall contact (penalty,
+    friction) accelerations to acc; buf[c, w] = (force on wall (3) N, power into the
+    particles W) summed over chunk c. The ghosts' normal push is the normal force
+    of the friction law."""
     n = x.shape[0]
     nw = wp.shape[0]
     for c in prange(nchunk):
@@ -73,20 +79,24 @@ def wall_contacts(x, v, mass, dx0, h, h0, mat, par, wp, wn, wv, wmu, k_factor, z
             for k in range(4):
                 buf[c, w, k] = 0.0
         for i in range(lo, hi):
-            r = particle_radius(dx0[i], h[i], h0[i])
+            r = particle_radius(dx0[i])
             m = mass[i]
             mid = mat[i]
-            kc = k_factor * (par[mid, P_K] + 4.0 / 3.0 * par[mid, P_G]) * dx0[i]
-            cc = 2.0 * zeta * np.sqrt(kc * m)
+            kc, cc = penalty_constants(k_factor, zeta, par[mid, P_K] + 4.0 / 3.0 * par[mid, P_G],
+                                       dx0[i], m)
             for w in range(nw):
+                g0 = m * aw[i, w, 0]
+                g1 = m * aw[i, w, 1]
+                g2 = m * aw[i, w, 2]
+                fb = max(0.0, g0 * wn[w, 0] + g1 * wn[w, 1] + g2 * wn[w, 2])
                 d = ((x[i, 0] - wp[w, 0]) * wn[w, 0] + (x[i, 1] - wp[w, 1]) * wn[w, 1]
                      + (x[i, 2] - wp[w, 2]) * wn[w, 2])
-                g = r - d
-                if g <= 0.0:
-                    continue
-                f0, f1, f2, fn = contact_force(g, wn[w, 0], wn[w, 1], wn[w, 2],
+                f0, f1, f2, fn = contact_force(r - d, fb, wn[w, 0], wn[w, 1], wn[w, 2],
                                                v[i, 0] - wv[w, 0], v[i, 1] - wv[w, 1],
                                                v[i, 2] - wv[w, 2], kc, cc, wmu[w], m, dt, eta)
+                f0 += g0
+                f1 += g1
+                f2 += g2
                 acc[i, 0] += f0 / m
                 acc[i, 1] += f1 / m
                 acc[i, 2] += f2 / m
