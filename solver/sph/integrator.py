@@ -268,8 +268,9 @@ class Simulation:
                           a[:, A_ESCAPED].astype(np.int64), self.kinetic_j, self.energy_in_j,
                           wave_dt if self.fixed_dt else self.dt, self.dt_initial, fastest)
         if fail is not None:
+            bad_step = self.steps
             good = self._restore()
-            raise SimulationError(self.steps, fail.particle, fail.quantity, fail.detail, good)
+            raise SimulationError(bad_step, fail.particle, fail.quantity, fail.detail, good)
         max_disp = math.sqrt(float(a[:, A_DISP2].max())) + self._wall_shift()
         if self.nl.needs_rebuild(float(a[:, A_HMAX].max()), max_disp):
             self._rebuild()
