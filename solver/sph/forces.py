@@ -30,7 +30,7 @@ import math
 
 from numba import njit, prange
 
-from .kernel import dw_dr_over_r, w
+from .kernel import dw_dr_over_r_inv, w
 
 #: Fast-math flags without 'nnan'/'ninf': vectorises, keeps NaN checks meaningful.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -56,9 +56,9 @@ def gradient_sums(x, v, h, xs, vs, ms, rhos, hs, start, index, first, out):
             r0 = xi0 - xs[j, 0]
             r1 = xi1 - xs[j, 1]
             r2 = xi2 - xs[j, 2]
-            hij = 0.5 * (hi + hs[j])
-            q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) / hij
-            wv = -ms[j] / rhos[j] * dw_dr_over_r(q, hij)
+            inv_h = 2.0 / (hi + hs[j])
+            q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
+            wv = -ms[j] / rhos[j] * dw_dr_over_r_inv(q, inv_h)
             d0 = (vi0 - vs[j, 0]) * wv
             d1 = (vi1 - vs[j, 1]) * wv
             d2 = (vi2 - vs[j, 2]) * wv
@@ -110,59 +110,68 @@ def finish_gradient(sums, correct, L):
 
 
 @njit(cache=True, inline="always")
-def _pair_acc(r0, r1, r2, dv0, dv1, dv2, hi, hj, mj, rhoi, rhoj, ci, cj, si, sj, ri, rj,
-              any_r, dpi, dpj, alpha, beta, n_exp):
-    """Acceleration (m/s^2) of i due to one source j; zero outside the support."""
+def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, alpha, beta):
+    """Acceleration (m/s^2) of target i due to source j from stress and viscosity;
+    zero outside the support. Indices, not row views, are passed: a view per pair
+    costs more than the pair."""
+    r0 = x[i, 0] - xs[j, 0]
+    r1 = x[i, 1] - xs[j, 1]
+    r2 = x[i, 2] - xs[j, 2]
     rr = r0 * r0 + r1 * r1 + r2 * r2
-    hij = 0.5 * (hi + hj)
-    q = math.sqrt(rr) / hij
-    if q >= 2.0:
-        return 0.0, 0.0, 0.0
-    fw = mj * dw_dr_over_r(q, hij)
-    t0 = si[0] + sj[0]
-    t1 = si[1] + sj[1]
-    t2 = si[2] + sj[2]
-    t3 = si[3] + sj[3]
-    t4 = si[4] + sj[4]
-    t5 = si[5] + sj[5]
-    vr = dv0 * r0 + dv1 * r1 + dv2 * r2
-    if vr < 0.0:
-        mu = hij * vr / (rr + 0.01 * hij * hij)
-        pi = (-alpha * 0.5 * (ci + cj) * mu + beta * mu * mu) / (0.5 * (rhoi + rhoj))
-        t0 -= pi
-        t1 -= pi
-        t2 -= pi
-    if any_r:
-        f = w(q, hij) / w(0.5 * (dpi + dpj) / hij, hij)
-        f = f * f
-        f = f * f if n_exp == 4 else f ** (0.5 * n_exp)
-        t0 += f * (ri[0] + rj[0])
-        t1 += f * (ri[1] + rj[1])
-        t2 += f * (ri[2] + rj[2])
-        t3 += f * (ri[3] + rj[3])
-        t4 += f * (ri[4] + rj[4])
-        t5 += f * (ri[5] + rj[5])
+    inv_h = 2.0 / (h[i] + hs[j])
+    q = math.sqrt(rr) * inv_h
+    fw = ms[j] * dw_dr_over_r_inv(q, inv_h)
+    vr = min(0.0, (v[i, 0] - vs[j, 0]) * r0 + (v[i, 1] - vs[j, 1]) * r1
+             + (v[i, 2] - vs[j, 2]) * r2)
+    # Monaghan viscosity, branch-free: zero unless approaching (vr < 0)
+    mu = vr * inv_h / (rr * inv_h * inv_h + 0.01)
+    pi = (-alpha * 0.5 * (csound[i] + cs[j]) * mu + beta * mu * mu) * 2.0 / (rho[i] + rhos[j])
+    t0 = srho2[i, 0] + ss[j, 0] - pi
+    t1 = srho2[i, 1] + ss[j, 1] - pi
+    t2 = srho2[i, 2] + ss[j, 2] - pi
+    t3 = srho2[i, 3] + ss[j, 3]
+    t4 = srho2[i, 4] + ss[j, 4]
+    t5 = srho2[i, 5] + ss[j, 5]
     # Voigt (xx, yy, zz, xy, yz, zx) times r, weighted by m_j F
     return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
-                  alpha, beta, n_exp, acc):
-    """Write the SPH acceleration (n, 3, m/s^2) from the real neighbours.
+@njit(cache=True, inline="always")
+def _pair_art(i, x, h, dx0, rstress, j, xs, hs, ms, dxs, rs, n_exp):
+    """Acceleration (m/s^2) of i due to the artificial stress of the pair (i, j),
+    f_ij^n (R_i + R_j) . grad_i W."""
+    r0 = x[i, 0] - xs[j, 0]
+    r1 = x[i, 1] - xs[j, 1]
+    r2 = x[i, 2] - xs[j, 2]
+    hij = 0.5 * (h[i] + hs[j])
+    q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) / hij
+    if q >= 2.0:
+        return 0.0, 0.0, 0.0
+    fw = ms[j] * dw_dr_over_r_inv(q, 1.0 / hij)
+    f = w(q, hij) / w(0.5 * (dx0[i] + dxs[j]) / hij, hij)
+    f = f * f
+    f = f * f if n_exp == 4 else f ** (0.5 * n_exp)
+    fw *= f
+    t0 = rstress[i, 0] + rs[j, 0]
+    t1 = rstress[i, 1] + rs[j, 1]
+    t2 = rstress[i, 2] + rs[j, 2]
+    t3 = rstress[i, 3] + rs[j, 3]
+    t4 = rstress[i, 4] + rs[j, 4]
+    t5 = rstress[i, 5] + rs[j, 5]
+    return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
+            fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
-    srho2 (n, 6): sigma / rho^2 (Voigt); rstress (n, 6): artificial stress / rho^2;
-    has_r (n,) bool: particle has a non-zero artificial stress; csound (n,) m/s."""
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def accelerations(x, v, mass, rho, h, srho2, csound, start, index, alpha, beta, acc):
+    """Write the SPH acceleration (n, 3, m/s^2) from stress and viscosity of the real
+    neighbours; srho2 (n, 6): sigma / rho^2 (Voigt); csound (n,) m/s."""
     for i in prange(x.shape[0]):
         a0 = a1 = a2 = 0.0
         for k in range(start[i], start[i + 1]):
-            j = index[k]
-            c0, c1, c2 = _pair_acc(x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2],
-                                   v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-                                   h[i], h[j], mass[j], rho[i], rho[j], csound[i], csound[j],
-                                   srho2[i], srho2[j], rstress[i], rstress[j],
-                                   has_r[i] or has_r[j], dx0[i], dx0[j], alpha, beta, n_exp)
+            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, index[k], x, v, mass, h, rho,
+                                   srho2, csound, alpha, beta)
             a0 += c0
             a1 += c1
             a2 += c2
@@ -171,11 +180,35 @@ def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start,
         acc[i, 2] = a2
 
 
+@njit(cache=True)
+def artificial_accelerations(x, mass, h, dx0, rstress, has_r, active, start, index, n_exp, acc):
+    """Add the artificial-stress accelerations (m/s^2) of every pair in which a
+    particle of `active` (rows with has_r) takes part, each pair once, both sides.
+
+    Serial scatter over the few tensile particles: a parallel gather would have to
+    scan every neighbour list (measured as costly as the main pass at 32^3)."""
+    for i in active:
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if has_r[j] and j < i:
+                continue  # counted from j
+            c0, c1, c2 = _pair_art(i, x, h, dx0, rstress, j, x, h, mass, dx0, rstress, n_exp)
+            acc[i, 0] += c0
+            acc[i, 1] += c1
+            acc[i, 2] += c2
+            # reaction on j: m_i grad_j W = -m_i grad_i W, and _pair_art used m_j
+            f = mass[i] / mass[j]
+            acc[j, 0] -= f * c0
+            acc[j, 1] -= f * c1
+            acc[j, 2] -= f * c2
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def ghost_accelerations(x, v, rho, h, dx0, srho2, rstress, has_r, csound, xg, vg, mg, rhog, hg,
-                        dxg, sg, rg, hrg, cg, wall_of, start, index, alpha, beta, n_exp, out):
+def ghost_accelerations(x, v, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg, wall_of,
+                        start, index, alpha, beta, out):
     """Acceleration (m/s^2) of each real particle due to the ghosts of each wall:
-    out (n, nwall, 3), overwritten."""
+    out (n, nwall, 3), overwritten. Stress and viscosity only: the artificial
+    stress of a ghost pair would only matter for a specimen pulled off a wall."""
     nw = out.shape[1]
     for i in prange(x.shape[0]):
         for wl in range(nw):
@@ -184,11 +217,8 @@ def ghost_accelerations(x, v, rho, h, dx0, srho2, rstress, has_r, csound, xg, vg
             out[i, wl, 2] = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            c0, c1, c2 = _pair_acc(x[i, 0] - xg[j, 0], x[i, 1] - xg[j, 1], x[i, 2] - xg[j, 2],
-                                   v[i, 0] - vg[j, 0], v[i, 1] - vg[j, 1], v[i, 2] - vg[j, 2],
-                                   h[i], hg[j], mg[j], rho[i], rhog[j], csound[i], cg[j],
-                                   srho2[i], sg[j], rstress[i], rg[j], has_r[i] or hrg[j],
-                                   dx0[i], dxg[j], alpha, beta, n_exp)
+            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, xg, vg, mg, hg, rhog, sg,
+                                   cg, alpha, beta)
             wl = wall_of[j]
             out[i, wl, 0] += c0
             out[i, wl, 1] += c1

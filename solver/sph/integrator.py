@@ -24,7 +24,8 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import NVG, accelerations, finish_gradient, ghost_accelerations, gradient_sums
+from .forces import (NVG, accelerations, artificial_accelerations, finish_gradient,
+                     ghost_accelerations, gradient_sums)
 from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
@@ -214,17 +215,20 @@ class Simulation:
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
-        accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
-                      self.csound, self.nl.start, self.nl.index, num.alpha, num.beta,
-                      num.artificial_stress_exponent, self.acc)
+        accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
+                      self.nl.index, num.alpha, num.beta, self.acc)
+        active = np.flatnonzero(self.has_r)
+        if active.size:
+            artificial_accelerations(p.x, p.mass, p.h, p.dx0, self.rstress, self.has_r, active,
+                                     self.nl.start, self.nl.index,
+                                     num.artificial_stress_exponent, self.acc)
         power = 0.0
         if self.walls:
             g = self.ghosts
             wp, wn, wv, wmu = self._packed_walls
-            ghost_accelerations(p.x, p.v, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
-                                self.csound, g.x, g.v, g.mass, g.rho, g.h, g.dx0, g.srho2,
-                                g.rstress, g.has_r, g.csound, g.wall, self.gstart, self.gindex,
-                                num.alpha, num.beta, num.artificial_stress_exponent, self.aw)
+            ghost_accelerations(p.x, p.v, p.rho, p.h, self.srho2, self.csound, g.x, g.v, g.mass,
+                                g.rho, g.h, g.srho2, g.csound, g.wall, self.gstart, self.gindex,
+                                num.alpha, num.beta, self.aw)
             walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par, self.aw,
                                     wp, wn, wv, wmu, num.contact_stiffness_factor,
                                     num.contact_damping_ratio, num.friction_stop_fraction, dt,

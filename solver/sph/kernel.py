@@ -34,3 +34,11 @@ def dw_dr_over_r(q, h):
     t = 1.0 - 0.5 * q
     h2 = h * h
     return -5.0 * SIGMA_3D / (h2 * h2 * h) * t * t * t
+
+
+@njit(cache=True, inline="always")
+def dw_dr_over_r_inv(q, inv_h):
+    """(dW/dr) / r (1/m^5) from q and 1/h: multiplications only, for the pair loops."""
+    t = max(0.0, 1.0 - 0.5 * q)
+    ih2 = inv_h * inv_h
+    return -5.0 * SIGMA_3D * ih2 * ih2 * inv_h * t * t * t

@@ -22,6 +22,10 @@ from solver.materials.layout import P_G, P_K, ST_NOT_CONVERGED
 
 from .reduce import chunk_bounds
 
+#: Tension (relative to the P-wave modulus) below which no artificial stress is made:
+#: 1e-9 is a strain of 1e-9, far below any load and far above round-off.
+TENSION_FLOOR = 1e-9
+
 
 @njit(cache=True)
 def rotate_jaumann(sig, w01, w02, w12, dt, out):
@@ -109,9 +113,10 @@ def symmetric_eigen(m, vals, vecs):
 
 
 @njit(cache=True)
-def artificial_stress(sig, rho, eps, out):
+def artificial_stress(sig, rho, eps, floor, out):
     """Gray-Monaghan-Swift artificial stress / rho^2 (Voigt) of one particle; True if
-    non-zero. Only tensile principal stresses get a repulsive counterpart."""
+    non-zero. Only principal stresses above `floor` (Pa) get a repulsive counterpart:
+    round-off tension in an unloaded body is not worth a pair pass."""
     # Cheap bound first: no principal stress can be tensile if every Gershgorin disc
     # lies below zero, the usual case in a crushing foam.
     g0 = sig[0] + abs(sig[3]) + abs(sig[5])
@@ -119,7 +124,7 @@ def artificial_stress(sig, rho, eps, out):
     g2 = sig[2] + abs(sig[4]) + abs(sig[5])
     for k in range(6):
         out[k] = 0.0
-    if g0 <= 0.0 and g1 <= 0.0 and g2 <= 0.0:
+    if g0 <= floor and g1 <= floor and g2 <= floor:
         return False
     m = np.array(((sig[0], sig[3], sig[5]), (sig[3], sig[1], sig[4]), (sig[5], sig[4], sig[2])))
     vals = np.empty(3)
@@ -127,7 +132,7 @@ def artificial_stress(sig, rho, eps, out):
     symmetric_eigen(m, vals, vecs)
     any_t = False
     for a in range(3):
-        if vals[a] > 0.0:
+        if vals[a] > floor:
             any_t = True
             ra = -eps * vals[a] / (rho * rho)
             e0, e1, e2 = vecs[0, a], vecs[1, a], vecs[2, a]
@@ -187,5 +192,7 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
             r2 = rho[i] * rho[i]
             for k in range(6):
                 srho2[i, k] = out[k] / r2
-            has_r[i] = eps_as > 0.0 and artificial_stress(out, rho[i], eps_as, rstress[i])
-            csound[i] = math.sqrt((par[m, P_K] + 4.0 / 3.0 * par[m, P_G]) / rho[i])
+            pmod = par[m, P_K] + 4.0 / 3.0 * par[m, P_G]
+            has_r[i] = eps_as > 0.0 and artificial_stress(out, rho[i], eps_as,
+                                                          TENSION_FLOOR * pmod, rstress[i])
+            csound[i] = math.sqrt(pmod / rho[i])
