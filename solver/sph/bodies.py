@@ -116,8 +116,9 @@ class RigidBody:
         return np.concatenate([self.position, rotation_log(self.rotation)])
 
     # -- motion --------------------------------------------------------------
-    def advance(self, t: float, dt: float) -> None:
-        """Move the body from time t to t + dt with the current contact sums."""
+    def advance(self, t: float, dt: float, damping_per_s: float = 0.0) -> None:
+        """Move the body from time t to t + dt with the current contact sums; a free or
+        spring body's velocities are damped like the particles' (quasi-static runs)."""
         if self.motion == "prescribed":
             p, r = self.path(t + dt)
             p = np.asarray(p, dtype=float)
@@ -141,6 +142,8 @@ class RigidBody:
         gyro = np.cross(self.omega, iw @ self.omega)
         self.omega = self.omega + dt * np.linalg.solve(iw, m - gyro)
         self.omega[lock[3:]] = 0.0
+        self.velocity /= 1.0 + damping_per_s * dt
+        self.omega /= 1.0 + damping_per_s * dt
         self.position = self.position + dt * self.velocity
         self.rotation = rotation_exp(dt * self.omega) @ self.rotation
 

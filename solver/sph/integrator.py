@@ -14,7 +14,9 @@ scaling (a density factor): both change only how fast equilibrium is reached.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -32,6 +34,10 @@ from .numerics import Numerics
 from .particles import Particles
 from .reduce import NCHUNK, chunk_bounds
 from .stress import update_particles
+
+#: Below this many particles a step runs on one thread: the parallel launches cost
+#: more than they save, and far more when another process holds a core.
+SERIAL_BELOW = 4096
 
 #: Per-chunk outputs of `advance`.
 A_DISP2, A_KE, A_DT, A_NONFINITE, A_ESCAPED, A_HMAX, A_FASTEST = range(7)
@@ -197,6 +203,10 @@ class Simulation:
     # -- the step ------------------------------------------------------------
     def update_stress(self, dt: float) -> None:
         """Velocity gradient, density, h and stress of every particle over dt (s)."""
+        with self._threads():
+            self._update_stress(dt)
+
+    def _update_stress(self, dt: float) -> None:
         p, t, g = self.p, self.table, self.ghosts
         self._packed_walls = walls_mod.pack(self.walls)
         self._mirror_kinematics()
@@ -248,17 +258,32 @@ class Simulation:
                 power += float(sums[b, 6])
         self.energy_in_j += power * dt
 
+    @contextmanager
+    def _threads(self):
+        """One thread for small particle counts (SERIAL_BELOW), all otherwise."""
+        prev = numba.get_num_threads()
+        if self.p.n < SERIAL_BELOW:
+            numba.set_num_threads(1)
+        try:
+            yield
+        finally:
+            numba.set_num_threads(prev)
+
     def step(self) -> None:
         """Advance by one time step; raises SimulationError (state rolled back) on failure."""
+        with self._threads():
+            self._step()
+
+    def _step(self) -> None:
         p, num = self.p, self.num
         dt = self.dt
-        self.update_stress(dt)
+        self._update_stress(dt)
         self._forces(dt)
         advance(p.x, p.v, self.acc, p.mass, p.h, self.csound, self.nl.x_ref, dt,
                 self.damping_per_s, self.lo, self.hi, 1 + 0.6 * num.alpha, 1 + 1.2 * num.beta,
                 num.cfl, NCHUNK, self._adv)
         for body in self.bodies:
-            body.advance(self.t, dt)
+            body.advance(self.t, dt, self.damping_per_s)
         for wall in self.walls:
             wall.point = wall.point + dt * wall.velocity
         self.t += dt

@@ -1,0 +1,186 @@
+"""Loading protocols driven directly by the solver.
+
+- `indent`: the chapter-3 protocol (Kulper et al. 2018): a rigid flat or sharp
+  5 mm indenter pushed into the 10 x 10 x 20 mm prism in 2 mm displacement
+  increments, each followed by a hold, to 10 mm; five walls, friction 0.15.
+- `cage_force_ramp`: the study's own FE set-up for the cage: a rigid cage on the
+  foam sandwich, free to rotate, its bottom-face centre kept from translating in
+  x and y, under a vertical force ramp.
+
+Quasi-static pacing: the loading speed is a fraction of the specimen's effective
+P-wave speed (Voigt average of its particles' moduli and densities) and the
+particles are damped at `damping_ratio` of critical for the specimen's lowest
+mode; both are documented defaults (numbers below), and the kinetic/internal
+energy ratio is reported so a run can be checked.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from solver.materials.layout import P_G, P_K
+
+from .bodies import cage, flat_punch, sharp_punch
+from .errors import SPHInputError
+from .geometry import Model, check_positive, foam_sandwich, indentation_prism
+from .integrator import Simulation
+
+#: Indenter speed over the specimen's effective P-wave speed. 0.002 keeps the
+#: confined-compression check within 2.4 % of the single-element curve.
+SPEED_FRACTION = 0.002
+#: Particle damping, fraction of critical for the lowest (fixed-free column) mode.
+DAMPING_RATIO = 0.2
+#: Hold duration over ramp duration at each increment.
+HOLD_FRACTION = 0.25
+#: Depth below which the kinetic/internal ratio is not yet meaningful (fraction of a step).
+KE_RATIO_FROM = 0.1
+TIPS = ("flat", "sharp")
+
+
+def effective_wave_speed(model: Model) -> float:
+    """sqrt(<M> / <rho>) over the particles (m/s): the pace of the mixture's response."""
+    par = model.table.par[model.particles.mat]
+    modulus = float(np.mean(par[:, P_K] + 4.0 / 3.0 * par[:, P_G]))
+    return math.sqrt(modulus / float(np.mean(model.particles.rho)))
+
+
+def quasi_static_damping(model: Model, damping_ratio: float) -> float:
+    """Damping (1/s) at `damping_ratio` of critical for the fixed-free column mode
+    omega = pi c / (2 H), H the specimen height."""
+    height = float(model.hi[2] - model.lo[2])
+    return damping_ratio * math.pi * effective_wave_speed(model) / (2.0 * height)
+
+
+def staircase(step: float, total: float, ramp_time: float, hold_time: float) -> Callable:
+    """Depth(t) (m): ramps of `step` over `ramp_time`, each held `hold_time`, to `total`."""
+    n = int(round(total / step))
+    period = ramp_time + hold_time
+
+    def depth(t: float) -> float:
+        k = min(int(t // period), n)
+        if k >= n:
+            return total
+        local = t - k * period
+        return step * (k + min(local / ramp_time, 1.0))
+
+    return depth
+
+
+@dataclass
+class History:
+    """Sampled histories of a driven run (SI; force compressive positive)."""
+
+    time_s: list = field(default_factory=list)
+    depth_m: list = field(default_factory=list)
+    force_n: list = field(default_factory=list)
+    wrench: list = field(default_factory=list)
+    pose: list = field(default_factory=list)
+    kinetic_j: list = field(default_factory=list)
+    internal_j: list = field(default_factory=list)
+
+    def record(self, sim: Simulation, body, depth: float, ref_point) -> None:
+        w = body.wrench_about(ref_point)
+        self.time_s.append(sim.t)
+        self.depth_m.append(depth)
+        self.force_n.append(float(w[2]))
+        self.wrench.append(w)
+        self.pose.append(body.pose())
+        self.kinetic_j.append(sim.kinetic_j)
+        self.internal_j.append(sim.internal_j)
+
+    def arrays(self) -> dict:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+@dataclass
+class RunResult:
+    history: History
+    sim: Simulation
+    wall_s: float
+    max_ke_ratio: float
+
+    @property
+    def peak_force_n(self) -> float:
+        return float(max(self.history.force_n)) if self.history.force_n else 0.0
+
+
+def _max_ke_ratio(hist: History, from_depth: float) -> float:
+    ratios = [k / e for k, e, d in zip(hist.kinetic_j, hist.internal_j, hist.depth_m)
+              if d >= from_depth and e > 0.0]
+    return float(max(ratios)) if ratios else 0.0
+
+
+def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: float = 0.0,
+           seed: int = 0, resolution: int = 12, depth_step: float = 2e-3,
+           max_depth: float = 10e-3, friction: float = 0.15, speed_fraction: float = SPEED_FRACTION,
+           damping_ratio: float = DAMPING_RATIO, hold_fraction: float = HOLD_FRACTION,
+           samples_per_step: int = 40, on_sample: Callable | None = None) -> RunResult:
+    """Run the chapter-3 indentation protocol; depths in m, forces in N."""
+    if tip not in TIPS:
+        raise SPHInputError("tip", tip, " | ".join(TIPS))
+    depth_step = check_positive("depth_step", depth_step, "m")
+    max_depth = check_positive("max_depth", max_depth, "m")
+    if max_depth > 15e-3 or abs(max_depth / depth_step - round(max_depth / depth_step)) > 1e-9:
+        raise SPHInputError("max_depth", max_depth, "a multiple of depth_step, <= 0.015 m")
+    check_positive("speed_fraction", speed_fraction, "(of the P-wave speed)")
+    model = indentation_prism(resolution, material, marrow_fraction, seed, friction=friction)
+    speed = speed_fraction * effective_wave_speed(model)
+    ramp = depth_step / speed
+    depth = staircase(depth_step, max_depth, ramp, hold_fraction * ramp)
+    make = flat_punch if tip == "flat" else sharp_punch
+    body = make((0.0, 0.0, 0.0), friction=friction,
+                path=lambda t: (np.array([0.0, 0.0, -depth(t)]), np.eye(3)))
+    sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
+                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
+    total = (max_depth / depth_step) * ramp * (1.0 + hold_fraction)
+    every = max(1, int(ramp / sim.dt / samples_per_step))
+    hist = History()
+    t0 = time.perf_counter()
+    while sim.t < total:
+        sim.run(every)
+        hist.record(sim, body, depth(sim.t), body.position)
+        if on_sample is not None:
+            on_sample(sim, hist)
+    wall = time.perf_counter() - t0
+    return RunResult(hist, sim, wall, _max_ke_ratio(hist, KE_RATIO_FROM * depth_step))
+
+
+def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resolution: int = 16,
+                    edge: float = 25.4e-3, weak_side: str = "-x", window=(0.0, 0.0),
+                    friction: float = 0.15, ramp_time: float | None = None,
+                    damping_ratio: float = DAMPING_RATIO, samples: int = 100,
+                    on_sample: Callable | None = None) -> RunResult:
+    """Vertical force ramp (N, compressive) on a cage free to rotate on the foam sandwich.
+
+    The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
+    centre) rests on the top surface; x and y translations of its bottom-face centre
+    are locked, z and all rotations free. ramp_time defaults to 2000 P-wave transits
+    of the specimen height."""
+    max_force = check_positive("max_force", max_force, "N")
+    model = foam_sandwich(resolution, family, edge, weak_side, friction=friction)
+    c = effective_wave_speed(model)
+    ramp_time = 2000.0 * edge / c if ramp_time is None else check_positive("ramp_time", ramp_time, "s")
+    size = (16e-3, 12e-3, 10e-3)
+    mass = 4430.0 * size[0] * size[1] * size[2]
+    a, b, hgt = size
+    inertia = mass / 12.0 * np.diag([b * b + 4 * hgt * hgt, a * a + 4 * hgt * hgt, a * a + b * b])
+    body = cage((0.0, 0.0, 0.0), size=size, window=window, friction=friction, motion="free",
+                mass=mass, inertia=inertia, locked=(True, True, False, False, False, False),
+                load=lambda t: (np.array([0.0, 0.0, -max_force * min(t / ramp_time, 1.0)]),
+                                np.zeros(3)))
+    sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
+                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
+    every = max(1, int(ramp_time / sim.dt / samples))
+    hist = History()
+    t0 = time.perf_counter()
+    while sim.t < ramp_time:
+        sim.run(every)
+        hist.record(sim, body, -float(body.position[2]), body.position)
+        if on_sample is not None:
+            on_sample(sim, hist)
+    wall = time.perf_counter() - t0
+    return RunResult(hist, sim, wall, _max_ke_ratio(hist, 0.0))
