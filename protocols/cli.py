@@ -12,6 +12,7 @@ import sys
 
 COMMAND_MODULES = (
     "protocols.cli_material",
+    "protocols.cli_sph",
 )
 
 

@@ -20,7 +20,7 @@ from solver.materials import preset
 from .bodies import flat_punch
 from .errors import SPHInputError
 from .geometry import block
-from .integrator import Simulation
+from .integrator import SERIAL_BELOW, Simulation
 
 #: Punch speed as a fraction of the foam's P-wave speed (quasi-static).
 PUNCH_SPEED_FRACTION = 0.002
@@ -63,7 +63,8 @@ def measure(resolution: int = 32, steps: int = 100, threads: int | None = None,
         rebuilds.append(sim.rebuilds - r0)
     wall = statistics.median(walls)
     n = sim.p.n
-    return {"particles": n, "steps": int(steps), "threads": int(threads),
+    used = 1 if n < SERIAL_BELOW else int(threads)
+    return {"particles": n, "steps": int(steps), "threads": used,
             "particle_steps_per_s": n * steps / wall, "wall_s": wall,
             "repeats": int(repeats), "wall_s_all": walls, "rebuilds_per_run": rebuilds,
             "mean_neighbours": sim.nl.mean_neighbours}

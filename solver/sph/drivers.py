@@ -25,7 +25,7 @@ import numpy as np
 from solver.materials.layout import P_G, P_K
 
 from .bodies import cage, flat_punch, sharp_punch
-from .errors import SPHInputError
+from .errors import SimulationError, SPHInputError
 from .geometry import Model, check_positive, foam_sandwich, indentation_prism
 from .integrator import Simulation
 
@@ -108,6 +108,22 @@ class RunResult:
         return float(max(self.history.force_n)) if self.history.force_n else 0.0
 
 
+def _drive(sim: Simulation, hist: History, until: float, every: int, sample, on_sample) -> float:
+    """Run to time `until` (s), sampling every `every` steps; returns the wall time (s).
+    A SimulationError carries the history so far as `.history`."""
+    t0 = time.perf_counter()
+    try:
+        while sim.t < until:
+            sim.run(every)
+            sample()
+            if on_sample is not None:
+                on_sample(sim, hist)
+    except SimulationError as err:
+        err.history = hist
+        raise
+    return time.perf_counter() - t0
+
+
 def _max_ke_ratio(hist: History, from_depth: float) -> float:
     ratios = [k / e for k, e, d in zip(hist.kinetic_j, hist.internal_j, hist.depth_m)
               if d >= from_depth and e > 0.0]
@@ -139,13 +155,8 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
     total = (max_depth / depth_step) * ramp * (1.0 + hold_fraction)
     every = max(1, int(ramp / sim.dt / samples_per_step))
     hist = History()
-    t0 = time.perf_counter()
-    while sim.t < total:
-        sim.run(every)
-        hist.record(sim, body, depth(sim.t), body.position)
-        if on_sample is not None:
-            on_sample(sim, hist)
-    wall = time.perf_counter() - t0
+    wall = _drive(sim, hist, total, every,
+                  lambda: hist.record(sim, body, depth(sim.t), body.position), on_sample)
     return RunResult(hist, sim, wall, _max_ke_ratio(hist, KE_RATIO_FROM * depth_step))
 
 
@@ -176,11 +187,7 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                      domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
     every = max(1, int(ramp_time / sim.dt / samples))
     hist = History()
-    t0 = time.perf_counter()
-    while sim.t < ramp_time:
-        sim.run(every)
-        hist.record(sim, body, -float(body.position[2]), body.position)
-        if on_sample is not None:
-            on_sample(sim, hist)
-    wall = time.perf_counter() - t0
+    wall = _drive(sim, hist, ramp_time, every,
+                  lambda: hist.record(sim, body, -float(body.position[2]), body.position),
+                  on_sample)
     return RunResult(hist, sim, wall, _max_ke_ratio(hist, 0.0))

@@ -218,6 +218,7 @@ class Simulation:
         finish_gradient(self.gsum, self.num.kernel_correction, self.L)
         update_particles(self.L, dt, p.rho, p.rho0, p.h0, p.h, p.mass, p.sig, p.state, p.mat,
                          p.eint, t.kinds, t.par, t.ceps, t.csig, t.cn, self.num.artificial_stress,
+                         self.num.max_density_ratio,
                          self.srho2, self.rstress, self.has_r, self.csound, NCHUNK, self._bad)
         if g.n:
             mirror_stress(self.srho2, self.rstress, self.has_r, self.csound, self._packed_walls[1],

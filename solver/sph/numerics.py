@@ -16,7 +16,7 @@ _RANGES = {
     "contact_stiffness_factor": (1e-3, 1e3), "contact_damping_ratio": (0.0, 2.0),
     "friction_stop_fraction": (0.0, 1.0), "energy_growth_factor": (1.0, 1e6),
     "energy_floor_j": (0.0, 1e6), "dt_collapse_ratio": (0.0, 1.0),
-    "escape_margin_factor": (0.0, 100.0), "checkpoint_every": (1, 100000),
+    "escape_margin_factor": (0.0, 100.0), "checkpoint_every": (1, 100000), "max_density_ratio": (1.0, 1000.0),
 }
 
 
@@ -39,6 +39,7 @@ class Numerics:
     dt_collapse_ratio: float
     escape_margin_factor: float
     checkpoint_every: int
+    max_density_ratio: float
 
     def __post_init__(self):
         for f in fields(self):

@@ -147,10 +147,11 @@ def artificial_stress(sig, rho, eps, floor, out):
 
 @njit(cache=True, parallel=True)
 def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds, par, ceps,
-                     csig, cn, eps_as, srho2, rstress, has_r, csound, nchunk, bad):
+                     csig, cn, eps_as, max_rho_ratio, srho2, rstress, has_r, csound, nchunk, bad):
     """Advance density, h, stress and material state of every particle by dt (s).
 
-    Writes srho2 = sigma / rho^2, the artificial stress, csound = sqrt(M / rho) and
+    The density is capped at max_rho_ratio rho0 (a particle trapped at a sharp edge
+    must not shrink its h to nothing). Writes srho2 = sigma / rho^2, the artificial stress, csound = sqrt(M / rho) and
     eint += V sigma : D dt (J). bad[c] receives the first particle (row) of chunk c
     whose stress update did not converge, else -1."""
     n = rho.shape[0]
@@ -187,7 +188,7 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
                 work += wk * 0.5 * (rot[k] + out[k]) * deps[k]
                 sig[i, k] = out[k]
             eint[i] += vol * work
-            rho[i] = rho[i] * math.exp(-(d00 + d11 + d22) * dt)
+            rho[i] = min(rho[i] * math.exp(-(d00 + d11 + d22) * dt), max_rho_ratio * rho0[i])
             h[i] = h0[i] * (rho0[i] / rho[i]) ** (1.0 / 3.0)
             r2 = rho[i] * rho[i]
             for k in range(6):

@@ -1,0 +1,42 @@
+"""The SPH command line: JSON keys exactly as the issue asks, outputs readable."""
+import json
+import xml.etree.ElementTree as ET
+
+import h5py
+
+from protocols.cli import main
+
+
+def test_bench_sph_json_keys(capsys):
+    assert main(["bench", "sph", "--resolution", "6", "--steps", "3", "--repeats", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"particles", "steps", "threads", "particle_steps_per_s", "wall_s"}
+    assert out["particles"] == 216 and out["steps"] == 3
+    assert out["particle_steps_per_s"] > 0
+
+
+def test_bench_sph_rejects_bad_resolution(capsys):
+    assert main(["bench", "sph", "--resolution", "0", "--json"]) == 2
+    assert "resolution" in capsys.readouterr().err
+
+
+def test_indent_json_and_outputs(tmp_path, capsys):
+    h5 = tmp_path / "run.h5"
+    vtk = tmp_path / "vtk"
+    png = tmp_path / "section.png"
+    assert main(["indent", "flat", "--resolution", "3", "--out", str(h5), "--vtk", str(vtk),
+                 "--plot", str(png), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"depth_mm", "force_n", "peak_force_n", "particles", "wall_s",
+                        "max_ke_ratio"}
+    assert out["particles"] == 3 * 3 * 6
+    assert abs(max(out["depth_mm"]) - 10.0) < 1e-9
+    assert out["peak_force_n"] == max(out["force_n"]) > 0
+    with h5py.File(h5) as f:
+        assert f["history/force_n"].shape[0] == len(out["force_n"])
+        snap = f["snapshots"][sorted(f["snapshots"])[-1]]
+        assert snap["von_mises"].shape == (out["particles"],)
+    root = ET.parse(vtk / "indent_final.vtu").getroot()
+    assert root.find(".//Piece").get("NumberOfPoints") == str(out["particles"])
+    assert png.stat().st_size > 1000
