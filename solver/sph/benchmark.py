@@ -32,15 +32,15 @@ def indenter_case(resolution: int) -> Simulation:
     edge = 25.4e-3
     m = block((edge,) * 3, resolution, [mat], walls="five")
     speed = PUNCH_SPEED_FRACTION * mat.p_wave_speed_m_s()
-    start = 0.5 * m.dx  # the punch face starts touching the top particles
-    punch = flat_punch((0.0, 0.0, start), path=lambda t: (np.array([0.0, 0.0, start - speed * t]),
-                                                           np.eye(3)))
+    # the punch face starts on the top surface (z = 0), touching the top particles
+    punch = flat_punch((0.0, 0.0, 0.0), path=lambda t: (np.array([0.0, 0.0, -speed * t]),
+                                                         np.eye(3)))
     return Simulation(m.particles, m.table, walls=m.walls, bodies=[punch], domain=m.domain,
                       damping_per_s=0.2 * np.pi * mat.p_wave_speed_m_s() / (2 * edge))
 
 
 def measure(resolution: int = 32, steps: int = 100, threads: int | None = None,
-            repeats: int = 3, warmup: int = 20) -> dict:
+            repeats: int = 3, warmup: int = 100) -> dict:
     """Median throughput of `repeats` runs of `steps` steps on `threads` threads."""
     if int(steps) != steps or steps < 1:
         raise SPHInputError("steps", steps, "an integer >= 1")

@@ -169,12 +169,12 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
 
     The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
     centre) rests on the top surface; x and y translations of its bottom-face centre
-    are locked, z and all rotations free. ramp_time defaults to 2000 P-wave transits
-    of the specimen height."""
+    are locked, z and all rotations free. ramp_time defaults to 300 P-wave transits
+    of the specimen height (a quasi-static pace: the KE ratio is reported)."""
     max_force = check_positive("max_force", max_force, "N")
     model = foam_sandwich(resolution, family, edge, weak_side, friction=friction)
     c = effective_wave_speed(model)
-    ramp_time = 2000.0 * edge / c if ramp_time is None else check_positive("ramp_time", ramp_time, "s")
+    ramp_time = 300.0 * edge / c if ramp_time is None else check_positive("ramp_time", ramp_time, "s")
     size = (16e-3, 12e-3, 10e-3)
     mass = 4430.0 * size[0] * size[1] * size[2]
     a, b, hgt = size

@@ -138,21 +138,25 @@ def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, a
 
 
 @njit(cache=True, inline="always")
-def _pair_art(i, x, h, dx0, rstress, j, xs, hs, ms, dxs, rs, n_exp):
+def _pair_art(i, x, h, dx0, rstress, has_r, j, xs, hs, ms, dxs, rs, hrs, n_exp):
     """Acceleration (m/s^2) of i due to the artificial stress of the pair (i, j),
-    f_ij^n (R_i + R_j) . grad_i W."""
+    f_ij^n (R_i + R_j) . grad_i W; zero unless i or j carries one."""
     r0 = x[i, 0] - xs[j, 0]
     r1 = x[i, 1] - xs[j, 1]
     r2 = x[i, 2] - xs[j, 2]
-    hij = 0.5 * (h[i] + hs[j])
-    q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) / hij
-    if q >= 2.0:
-        return 0.0, 0.0, 0.0
-    fw = ms[j] * dw_dr_over_r_inv(q, 1.0 / hij)
-    f = w(q, hij) / w(0.5 * (dx0[i] + dxs[j]) / hij, hij)
+    inv_h = 2.0 / (h[i] + hs[j])
+    q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
+    qd = 0.5 * (dx0[i] + dxs[j]) * inv_h
+    # f = W(q) / W(qd): the kernel's normalisation cancels
+    t = max(0.0, 1.0 - 0.5 * q)
+    td = 1.0 - 0.5 * qd
+    t2 = t * t
+    td2 = td * td
+    f = t2 * t2 * (2.0 * q + 1.0) / (td2 * td2 * (2.0 * qd + 1.0))
     f = f * f
     f = f * f if n_exp == 4 else f ** (0.5 * n_exp)
-    fw *= f
+    on = 1.0 if (has_r[i] or hrs[j]) else 0.0
+    fw = on * f * ms[j] * dw_dr_over_r_inv(q, inv_h)
     t0 = rstress[i, 0] + rs[j, 0]
     t1 = rstress[i, 1] + rs[j, 1]
     t2 = rstress[i, 2] + rs[j, 2]
@@ -180,27 +184,26 @@ def accelerations(x, v, mass, rho, h, srho2, csound, start, index, alpha, beta, 
         acc[i, 2] = a2
 
 
-@njit(cache=True)
-def artificial_accelerations(x, mass, h, dx0, rstress, has_r, active, start, index, n_exp, acc):
-    """Add the artificial-stress accelerations (m/s^2) of every pair in which a
-    particle of `active` (rows with has_r) takes part, each pair once, both sides.
-
-    Serial scatter over the few tensile particles: a parallel gather would have to
-    scan every neighbour list (measured as costly as the main pass at 32^3)."""
-    for i in active:
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def accelerations_with_art(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
+                           alpha, beta, n_exp, acc):
+    """`accelerations` plus the artificial stress (rstress (n, 6): R / rho^2; has_r
+    (n,) bool: the particle carries one), fused into the same pair loop (a separate
+    pass or a serial scatter cost more); used only when some particle is in tension."""
+    for i in prange(x.shape[0]):
+        a0 = a1 = a2 = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            if has_r[j] and j < i:
-                continue  # counted from j
-            c0, c1, c2 = _pair_art(i, x, h, dx0, rstress, j, x, h, mass, dx0, rstress, n_exp)
-            acc[i, 0] += c0
-            acc[i, 1] += c1
-            acc[i, 2] += c2
-            # reaction on j: m_i grad_j W = -m_i grad_i W, and _pair_art used m_j
-            f = mass[i] / mass[j]
-            acc[j, 0] -= f * c0
-            acc[j, 1] -= f * c1
-            acc[j, 2] -= f * c2
+            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, x, v, mass, h, rho,
+                                   srho2, csound, alpha, beta)
+            d0, d1, d2 = _pair_art(i, x, h, dx0, rstress, has_r, j, x, h, mass, dx0, rstress,
+                                   has_r, n_exp)
+            a0 += c0 + d0
+            a1 += c1 + d1
+            a2 += c2 + d2
+        acc[i, 0] = a0
+        acc[i, 1] = a1
+        acc[i, 2] = a2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)

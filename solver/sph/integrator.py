@@ -26,7 +26,7 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import (NVG, accelerations, artificial_accelerations, finish_gradient,
+from .forces import (NVG, accelerations, accelerations_with_art, finish_gradient,
                      ghost_accelerations, gradient_sums)
 from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
@@ -226,13 +226,13 @@ class Simulation:
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
-        accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
-                      self.nl.index, num.alpha, num.beta, self.acc)
-        active = np.flatnonzero(self.has_r)
-        if active.size:
-            artificial_accelerations(p.x, p.mass, p.h, p.dx0, self.rstress, self.has_r, active,
-                                     self.nl.start, self.nl.index,
-                                     num.artificial_stress_exponent, self.acc)
+        if self.has_r.any():
+            accelerations_with_art(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress,
+                                   self.has_r, self.csound, self.nl.start, self.nl.index,
+                                   num.alpha, num.beta, num.artificial_stress_exponent, self.acc)
+        else:
+            accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
+                          self.nl.index, num.alpha, num.beta, self.acc)
         power = 0.0
         if self.walls:
             g = self.ghosts

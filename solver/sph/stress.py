@@ -83,7 +83,7 @@ def symmetric_eigen(m, vals, vecs):
             vecs[r, k] = 1.0 if r == k else 0.0
     for _ in range(30):
         off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
-        if off <= 1e-30 * (a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2) + 1e-300:
+        if off <= 1e-24 * (a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2) + 1e-300:
             break
         for p in range(2):
             for r in range(p + 1, 3):
