@@ -3,7 +3,8 @@
 Each body has a shape (shapes.py) in its own frame, a pose (origin position, m,
 and rotation matrix body -> world), a velocity and an angular velocity (world
 frame, rad/s), and a motion:
-- prescribed: `path(t) -> (position, rotation)`; velocities follow by differences;
+- prescribed: `path(t) -> (position, rotation)` (none: fixed); velocities follow by
+  differences;
 - free: mass (kg), inertia about the origin (kg m^2, body frame), an applied
   wrench `load(t) -> (force N, moment N m about the origin)`, optional locked
   degrees of freedom (world frame: x, y, z, rx, ry, rz);
@@ -83,8 +84,8 @@ class RigidBody:
     def __post_init__(self):
         if self.motion not in MOTIONS:
             raise SPHInputError(f"{self.name}.motion", self.motion, " | ".join(MOTIONS))
-        if self.motion in ("prescribed", "spring") and self.path is None:
-            raise SPHInputError(f"{self.name}.path", None, "a pose path for prescribed/spring motion")
+        if self.motion == "spring" and self.path is None:
+            raise SPHInputError(f"{self.name}.path", None, "a driven pose path for spring motion")
         if not (0.0 <= self.friction <= 10.0):
             raise SPHInputError(f"{self.name}.friction", self.friction, "[0, 10]")
         if self.motion != "prescribed" and not self.mass > 0.0:
@@ -98,6 +99,9 @@ class RigidBody:
         if self.path is not None:
             p, r = self.path(0.0)
             self.position, self.rotation = np.array(p, dtype=float), np.array(r, dtype=float)
+        elif self.motion == "prescribed":
+            fixed = (self.position.copy(), self.rotation.copy())
+            self.path = lambda t: fixed  # a prescribed body without a path stays put
 
     # -- results -------------------------------------------------------------
     @property
