@@ -206,6 +206,28 @@ def accelerations_with_art(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csoun
         acc[i, 2] = a2
 
 
+@njit(cache=True)
+def artificial_scatter(x, mass, h, dx0, rstress, has_r, active, start, index, n_exp, acc):
+    """Add the artificial-stress accelerations (m/s^2) of every pair in which a
+    particle of `active` (the rows with has_r) takes part, each pair once, both sides.
+    Serial: cheaper than a full pair pass while few particles are in tension."""
+    for i in active:
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if has_r[j] and j < i:
+                continue  # this pair is added from j
+            c0, c1, c2 = _pair_art(i, x, h, dx0, rstress, has_r, j, x, h, mass, dx0, rstress,
+                                   has_r, n_exp)
+            acc[i, 0] += c0
+            acc[i, 1] += c1
+            acc[i, 2] += c2
+            # reaction on j: m_i grad_j W = -m_i grad_i W, and _pair_art used m_j
+            f = mass[i] / mass[j]
+            acc[j, 0] -= f * c0
+            acc[j, 1] -= f * c1
+            acc[j, 2] -= f * c2
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def ghost_accelerations(x, v, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg, wall_of,
                         start, index, alpha, beta, out):

@@ -26,8 +26,8 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import (NVG, accelerations, accelerations_with_art, finish_gradient,
-                     ghost_accelerations, gradient_sums)
+from .forces import (NVG, accelerations, accelerations_with_art, artificial_scatter,
+                     finish_gradient, ghost_accelerations, gradient_sums)
 from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
@@ -38,6 +38,10 @@ from .stress import update_particles
 #: Below this many particles a step runs on one thread: the parallel launches cost
 #: more than they save, and far more when another process holds a core.
 SERIAL_BELOW = 4096
+
+#: Below this fraction of particles in tension, the artificial stress is added by a
+#: serial scatter over them instead of inside the (then slower) full pair pass.
+SPARSE_TENSION = 0.05
 
 #: Per-chunk outputs of `advance`.
 A_DISP2, A_KE, A_DT, A_NONFINITE, A_ESCAPED, A_HMAX, A_FASTEST = range(7)
@@ -226,7 +230,14 @@ class Simulation:
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
-        if self.has_r.any():
+        active = np.flatnonzero(self.has_r)
+        if 0 < active.size < SPARSE_TENSION * p.n:
+            accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
+                          self.nl.index, num.alpha, num.beta, self.acc)
+            artificial_scatter(p.x, p.mass, p.h, p.dx0, self.rstress, self.has_r, active,
+                               self.nl.start, self.nl.index, num.artificial_stress_exponent,
+                               self.acc)
+        elif active.size:
             accelerations_with_art(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress,
                                    self.has_r, self.csound, self.nl.start, self.nl.index,
                                    num.alpha, num.beta, num.artificial_stress_exponent, self.acc)
@@ -261,10 +272,13 @@ class Simulation:
 
     @contextmanager
     def _threads(self):
-        """One thread for small particle counts (SERIAL_BELOW), all otherwise."""
+        """One thread for small particle counts (SERIAL_BELOW), else as set. Threads are
+        only switched when needed: set_num_threads takes a process lock (~1 ms)."""
+        if self.p.n >= SERIAL_BELOW:
+            yield
+            return
         prev = numba.get_num_threads()
-        if self.p.n < SERIAL_BELOW:
-            numba.set_num_threads(1)
+        numba.set_num_threads(1)
         try:
             yield
         finally:

@@ -23,8 +23,10 @@ from solver.materials.layout import P_G, P_K, ST_NOT_CONVERGED
 from .reduce import chunk_bounds
 
 #: Tension (relative to the P-wave modulus) below which no artificial stress is made:
-#: 1e-9 is a strain of 1e-9, far below any load and far above round-off.
-TENSION_FLOOR = 1e-9
+#: a tensile strain of 1e-4, where the repulsion eps sigma / rho^2 it would add is
+#: negligible; the elastic waves of a quasi-static run put ~25 % of a block in
+#: tension below it, ~2 % above it.
+TENSION_FLOOR = 1e-4
 
 
 @njit(cache=True)
