@@ -164,12 +164,16 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                     edge: float = 25.4e-3, weak_side: str = "-x", window=(0.0, 0.0),
                     friction: float = 0.15, ramp_time: float | None = None,
                     damping_ratio: float = DAMPING_RATIO, samples: int = 100,
-                    on_sample: Callable | None = None) -> RunResult:
+                    on_sample: Callable | None = None,
+                    locked=(True, True, False, False, False, False)) -> RunResult:
     """Vertical force ramp (N, compressive) on a cage free to rotate on the foam sandwich.
 
     The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
-    centre) rests on the top surface; x and y translations of its bottom-face centre
-    are locked, z and all rotations free. ramp_time defaults to 300 P-wave transits
+    centre) rests on the top surface. `locked` (x, y, z, rx, ry, rz) names the degrees
+    of freedom of its bottom-face centre that are held: by default x and y (the
+    study's FE set-up), z and all rotations free; (False,) * 6 is the FC rig's
+    zero-load condition, (True, True, False, True, True, True) a rotation-locked
+    (BSJ-like, frictionless joint aside) loading. ramp_time defaults to 300 P-wave transits
     of the specimen height (a quasi-static pace: the KE ratio is reported)."""
     max_force = check_positive("max_force", max_force, "N")
     model = foam_sandwich(resolution, family, edge, weak_side, friction=friction)
@@ -180,7 +184,7 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
     a, b, hgt = size
     inertia = mass / 12.0 * np.diag([b * b + 4 * hgt * hgt, a * a + 4 * hgt * hgt, a * a + b * b])
     body = cage((0.0, 0.0, 0.0), size=size, window=window, friction=friction, motion="free",
-                mass=mass, inertia=inertia, locked=(True, True, False, False, False, False),
+                mass=mass, inertia=inertia, locked=tuple(bool(k) for k in locked),
                 load=lambda t: (np.array([0.0, 0.0, -max_force * min(t / ramp_time, 1.0)]),
                                 np.zeros(3)))
     sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],

@@ -1,0 +1,50 @@
+"""The cage force ramp on the foam sandwich: the study's FE set-up and its variants."""
+import math
+
+import numpy as np
+import pytest
+
+from solver.sph.drivers import cage_force_ramp
+
+FREE = (False,) * 6
+NO_ROTATION = (True, True, False, True, True, True)
+
+
+def _tilt_about_y_deg(body) -> float:
+    R = body.rotation
+    return math.degrees(math.atan2(R[0, 2], R[2, 2]))
+
+
+@pytest.fixture(scope="module")
+def ramps():
+    # 8 particles per edge (2.8 mm spacing): coarse, but enough for the directions
+    # and balances checked here; 1500 N takes the 20 PCF half past yield.
+    kw = dict(max_force=1500.0, family="CF-Issa", resolution=8, edge=22.4e-3, samples=10)
+    return {"free": cage_force_ramp(locked=FREE, **kw),
+            "no_rotation": cage_force_ramp(locked=NO_ROTATION, **kw)}
+
+
+def test_free_cage_tilts_into_the_weaker_foam(ramps):
+    r = ramps["free"]
+    body = r.sim.bodies[0]
+    # 20 PCF lies at x < 0 (default weak_side): lowering that edge is a negative
+    # rotation about y.
+    assert _tilt_about_y_deg(body) < -1.0
+    # Quasi-static: the foam carries the applied load (contact Fz within 5 %) and no
+    # moment (free rotation), and the kinetic energy stays small.
+    w = np.asarray(r.history.arrays()["wrench"][-1])
+    assert w[2] == pytest.approx(1500.0, rel=0.05)
+    assert abs(w[4]) < 0.05 * 1500.0 * 6e-3   # < 5 % of F times the half-footprint
+    assert r.max_ke_ratio < 0.1
+
+
+def test_locked_rotation_holds_and_carries_a_moment(ramps):
+    locked, free = ramps["no_rotation"], ramps["free"]
+    body = locked.sim.bodies[0]
+    np.testing.assert_allclose(body.rotation, np.eye(3), atol=1e-12)
+    w = np.asarray(locked.history.arrays()["wrench"][-1])
+    # The weak side pushes back less, so the foam's moment about y tries to tilt the
+    # cage into it: the lock carries that moment.
+    assert abs(w[4]) > 0.1
+    # Freeing the rotation lets the cage sink at least as far (fewer constraints).
+    assert -free.sim.bodies[0].position[2] >= -body.position[2] * 0.99
