@@ -49,6 +49,7 @@ from numba import njit
 
 from solver.materials import foam_pair
 from solver.materials.base import Material
+from solver.materials.errors import read_toml
 from solver.materials.single_element import drive
 from solver.fixtures import FixtureCoupling
 from solver.specimen import KIND_WINKLER_BSJ, KIND_WINKLER_FC, CompiledSpecimen, SpecimenError
@@ -253,10 +254,7 @@ def load_params(path: str | Path | None = None, overrides: dict | None = None) -
     tables = default_tables()
     extra = []
     if path is not None:
-        try:
-            extra.append(tomllib.loads(Path(path).read_text()))
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise SpecimenError("winkler toml", str(path), f"a readable TOML file ({exc})") from None
+        extra.append(read_toml(path, "winkler toml", SpecimenError))
     if overrides:
         extra.append(overrides)
     for e in extra:

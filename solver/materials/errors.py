@@ -36,3 +36,16 @@ def require_range(field: str, value: float, lo: float, hi: float, *, lo_open=Fal
         rb = ")" if hi_open else "]"
         raise MaterialError(field, value, f"{lb}{lo:g}, {hi:g}{rb}", context)
     return v
+
+
+def read_toml(path, field: str, error: type[MaterialError] = MaterialError) -> dict:
+    """Parse a user TOML file, or raise `error(field, path, why)`: unreadable or invalid."""
+    import tomllib
+    from pathlib import Path
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text())
+    except OSError as exc:
+        raise error(field, str(p), f"a readable TOML file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(field, str(p), f"valid TOML ({exc})") from None

@@ -18,7 +18,7 @@ from .base import Material
 from .bone import bone_material
 from .crushable_foam import CrushableFoam
 from .elastic import LinearElastic
-from .errors import MaterialError, require_finite
+from .errors import MaterialError, read_toml, require_finite
 from .hardening import (PU_SOLID_DENSITY_KG_M3, HardeningCurve, foam_curve,
                         gibson_ashby_densification_strain)
 from .plastic_kinematic import PlasticKinematic
@@ -124,12 +124,7 @@ def preset(name: str) -> Material:
 def load_toml(path: str | Path) -> dict[str, Material]:
     """Every material table of a user TOML file, validated; names are the table keys."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise MaterialError("toml", str(p), f"a readable TOML file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MaterialError("toml", str(p), f"valid TOML ({exc})") from None
+    data = read_toml(p, "toml")
     return {name: material_from_dict(name, d, p.parent) for name, d in data.items()}
 
 
