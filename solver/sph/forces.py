@@ -42,10 +42,12 @@ NVG = 15
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def gradient_sums(x, v, h, xs, vs, ms, rhos, hs, start, index, first, out):
-    """Raw velocity-gradient and moment sums of every target i over sources
-    (xs, vs, ms, rhos, hs); out (n, NVG) is overwritten if `first`, else added to."""
-    for i in prange(x.shape[0]):
+def gradient_sums(x, v, h, xs, vs, vols, hs, rows, start, index, first, out):
+    """Raw velocity-gradient and moment sums of the target rows `rows` over sources
+    (xs, vs, volumes vols = m / rho (m^3), hs); out (n, NVG) rows are overwritten if
+    `first`, else added to. Only rows with sources need visiting (the ghost pass)."""
+    for r in prange(rows.shape[0]):
+        i = rows[r]
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
         hi = h[i]
@@ -58,7 +60,7 @@ def gradient_sums(x, v, h, xs, vs, ms, rhos, hs, start, index, first, out):
             r2 = xi2 - xs[j, 2]
             inv_h = 2.0 / (hi + hs[j])
             q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
-            wv = -ms[j] / rhos[j] * dw_dr_over_r_inv(q, inv_h)
+            wv = -vols[j] * dw_dr_over_r_inv(q, inv_h)
             d0 = (vi0 - vs[j, 0]) * wv
             d1 = (vi1 - vs[j, 1]) * wv
             d2 = (vi2 - vs[j, 2]) * wv
@@ -138,31 +140,34 @@ def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, a
 
 
 @njit(cache=True, inline="always")
-def _pair_art(i, x, h, dx0, rstress, has_r, j, xs, hs, ms, dxs, rs, hrs, n_exp):
-    """Acceleration (m/s^2) of i due to the artificial stress of the pair (i, j),
-    f_ij^n (R_i + R_j) . grad_i W; zero unless i or j carries one."""
-    r0 = x[i, 0] - xs[j, 0]
-    r1 = x[i, 1] - xs[j, 1]
-    r2 = x[i, 2] - xs[j, 2]
-    inv_h = 2.0 / (h[i] + hs[j])
+def _pair_art(i, j, x, h, dx0, rstress, n_exp):
+    """f_ij^n (R_i + R_j) . grad_i W_ij / m_j of the pair (i, j) (1/kg m/s^2): the
+    artificial-stress acceleration of i per unit source mass (m_j) and, with the
+    opposite sign per unit m_i, that of j. Both particles from the same arrays."""
+    r0 = x[i, 0] - x[j, 0]
+    r1 = x[i, 1] - x[j, 1]
+    r2 = x[i, 2] - x[j, 2]
+    inv_h = 2.0 / (h[i] + h[j])
     q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
-    qd = 0.5 * (dx0[i] + dxs[j]) * inv_h
+    qd = 0.5 * (dx0[i] + dx0[j]) * inv_h
     # f = W(q) / W(qd): the kernel's normalisation cancels
     t = max(0.0, 1.0 - 0.5 * q)
     td = 1.0 - 0.5 * qd
     t2 = t * t
     td2 = td * td
-    f = t2 * t2 * (2.0 * q + 1.0) / (td2 * td2 * (2.0 * qd + 1.0))
-    f = f * f
-    f = f * f if n_exp == 4 else f ** (0.5 * n_exp)
-    on = 1.0 if (has_r[i] or hrs[j]) else 0.0
-    fw = on * f * ms[j] * dw_dr_over_r_inv(q, inv_h)
-    t0 = rstress[i, 0] + rs[j, 0]
-    t1 = rstress[i, 1] + rs[j, 1]
-    t2 = rstress[i, 2] + rs[j, 2]
-    t3 = rstress[i, 3] + rs[j, 3]
-    t4 = rstress[i, 4] + rs[j, 4]
-    t5 = rstress[i, 5] + rs[j, 5]
+    f1 = t2 * t2 * (2.0 * q + 1.0) / (td2 * td2 * (2.0 * qd + 1.0))
+    # f^n by multiplication: n is an integer, and a pow() here (even one behind a
+    # branch, which LLVM turns into a select) costs more than the rest of the pair
+    f = f1
+    for _ in range(n_exp - 1):
+        f *= f1
+    fw = f * dw_dr_over_r_inv(q, inv_h)
+    t0 = rstress[i, 0] + rstress[j, 0]
+    t1 = rstress[i, 1] + rstress[j, 1]
+    t2 = rstress[i, 2] + rstress[j, 2]
+    t3 = rstress[i, 3] + rstress[j, 3]
+    t4 = rstress[i, 4] + rstress[j, 4]
+    t5 = rstress[i, 5] + rstress[j, 5]
     return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
@@ -196,8 +201,11 @@ def accelerations_with_art(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csoun
             j = index[k]
             c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, x, v, mass, h, rho,
                                    srho2, csound, alpha, beta)
-            d0, d1, d2 = _pair_art(i, x, h, dx0, rstress, has_r, j, x, h, mass, dx0, rstress,
-                                   has_r, n_exp)
+            d0, d1, d2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
+            on = mass[j] if (has_r[i] or has_r[j]) else 0.0
+            d0 *= on
+            d1 *= on
+            d2 *= on
             a0 += c0 + d0
             a1 += c1 + d1
             a2 += c2 + d2
@@ -216,26 +224,29 @@ def artificial_scatter(x, mass, h, dx0, rstress, has_r, active, start, index, n_
             j = index[k]
             if has_r[j] and j < i:
                 continue  # this pair is added from j
-            c0, c1, c2 = _pair_art(i, x, h, dx0, rstress, has_r, j, x, h, mass, dx0, rstress,
-                                   has_r, n_exp)
-            acc[i, 0] += c0
-            acc[i, 1] += c1
-            acc[i, 2] += c2
-            # reaction on j: m_i grad_j W = -m_i grad_i W, and _pair_art used m_j
-            f = mass[i] / mass[j]
-            acc[j, 0] -= f * c0
-            acc[j, 1] -= f * c1
-            acc[j, 2] -= f * c2
+            c0, c1, c2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
+            mj = mass[j]
+            acc[i, 0] += mj * c0
+            acc[i, 1] += mj * c1
+            acc[i, 2] += mj * c2
+            # reaction on j: grad_j W = -grad_i W, with the source mass m_i
+            mi = mass[i]
+            acc[j, 0] -= mi * c0
+            acc[j, 1] -= mi * c1
+            acc[j, 2] -= mi * c2
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def ghost_accelerations(x, v, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg, wall_of,
-                        start, index, alpha, beta, out):
-    """Acceleration (m/s^2) of each real particle due to the ghosts of each wall:
-    out (n, nwall, 3), overwritten. Stress and viscosity only: the artificial
-    stress of a ghost pair would only matter for a specimen pulled off a wall."""
+                        rows, start, index, alpha, beta, out):
+    """Acceleration (m/s^2) of each real particle of `rows` (those with ghost
+    neighbours) due to the ghosts of each wall: out (n, nwall, 3), those rows
+    overwritten (the others stay zero from the last neighbour build). Stress and
+    viscosity only: the artificial stress of a ghost pair would only matter for a
+    specimen pulled off a wall."""
     nw = out.shape[1]
-    for i in prange(x.shape[0]):
+    for r in prange(rows.shape[0]):
+        i = rows[r]
         for wl in range(nw):
             out[i, wl, 0] = 0.0
             out[i, wl, 1] = 0.0

@@ -41,7 +41,9 @@ SERIAL_BELOW = 4096
 
 #: Below this fraction of particles in tension, the artificial stress is added by a
 #: serial scatter over them instead of inside the (then slower) full pair pass.
-SPARSE_TENSION = 0.05
+#: Measured at 32^3 on 2 threads: the fused pass costs ~12 ms more than the plain
+#: one, the scatter ~0.7 ms per 2.5 % of particles in tension; even.
+SPARSE_TENSION = 0.35
 
 #: Per-chunk outputs of `advance`.
 A_DISP2, A_KE, A_DT, A_NONFINITE, A_ESCAPED, A_HMAX, A_FASTEST = range(7)
@@ -189,6 +191,11 @@ class Simulation:
         self.ghosts = Ghosts.select(self.p.x, wp, wn, self.nl.cutoff)
         self._mirror_kinematics()
         self.gstart, self.gindex = neighbours.cross_pairs(self.p.x, self.ghosts.x, self.nl.cutoff)
+        # the ghost passes visit only the rows next to a wall: a pass over all rows
+        # would put most of the work on the thread that holds the bottom layers
+        self.rows = np.arange(self.p.n)
+        self.ghost_rows = np.flatnonzero(np.diff(self.gstart))
+        self.aw[:] = 0.0
 
     def _mirror_kinematics(self) -> None:
         p, g = self.p, self.ghosts
@@ -214,11 +221,11 @@ class Simulation:
         p, t, g = self.p, self.table, self.ghosts
         self._packed_walls = walls_mod.pack(self.walls)
         self._mirror_kinematics()
-        gradient_sums(p.x, p.v, p.h, p.x, p.v, p.mass, p.rho, p.h, self.nl.start, self.nl.index,
-                      True, self.gsum)
+        gradient_sums(p.x, p.v, p.h, p.x, p.v, p.mass / p.rho, p.h, self.rows, self.nl.start,
+                      self.nl.index, True, self.gsum)
         if g.n:
-            gradient_sums(p.x, p.v, p.h, g.x, g.v, g.mass, g.rho, g.h, self.gstart, self.gindex,
-                          False, self.gsum)
+            gradient_sums(p.x, p.v, p.h, g.x, g.v, g.mass / g.rho, g.h, self.ghost_rows,
+                          self.gstart, self.gindex, False, self.gsum)
         finish_gradient(self.gsum, self.num.kernel_correction, self.L)
         update_particles(self.L, dt, p.rho, p.rho0, p.h0, p.h, p.mass, p.sig, p.state, p.mat,
                          p.eint, t.kinds, t.par, t.ceps, t.csig, t.cn, self.num.artificial_stress,
@@ -249,7 +256,8 @@ class Simulation:
             g = self.ghosts
             wp, wn, wv, wmu = self._packed_walls
             ghost_accelerations(p.x, p.v, p.rho, p.h, self.srho2, self.csound, g.x, g.v, g.mass,
-                                g.rho, g.h, g.srho2, g.csound, g.wall, self.gstart, self.gindex,
+                                g.rho, g.h, g.srho2, g.csound, g.wall, self.ghost_rows, self.gstart,
+                                self.gindex,
                                 num.alpha, num.beta, self.aw)
             walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par, self.aw,
                                     wp, wn, wv, wmu, num.contact_stiffness_factor,

@@ -15,6 +15,8 @@ from numba import njit, prange
 
 #: Cells per dimension are capped so a runaway particle cannot allocate a huge grid.
 MAX_CELLS = 1 << 22
+#: Cells per cutoff length of the particle grid (the list build's search cells).
+CELL_SPLIT = 2
 
 
 def cell_grid(x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -51,38 +53,39 @@ def cell_starts(cells_sorted, ncell):
 
 
 @njit(cache=True, parallel=True)
-def _scan(x, cells, cstart, dims, cutoff2, counts, offsets, index, fill):
-    """Count (fill=False) or write (fill=True) the neighbours of every particle."""
+def _scan(x, cells, cstart, dims, reach, cutoff2, counts, offsets, index, fill):
+    """Count (fill=False) or write (fill=True) the neighbours of every particle,
+    searching `reach` cells each way. Cells along x are consecutive in the sorted
+    order, so each (z, y) row of the stencil is one contiguous run of candidates."""
     nx, ny, nz = dims[0], dims[1], dims[2]
     for i in prange(x.shape[0]):
         c = cells[i]
         cx = c % nx
         cy = (c // nx) % ny
         cz = c // (nx * ny)
+        x_lo = max(cx - reach, 0)
+        x_hi = min(cx + reach, nx - 1)
         k = offsets[i] if fill else 0
-        for dz in range(-1, 2):
-            z = cz + dz
-            if z < 0 or z >= nz:
-                continue
-            for dy in range(-1, 2):
-                y = cy + dy
-                if y < 0 or y >= ny:
-                    continue
-                for dx in range(-1, 2):
-                    xx = cx + dx
-                    if xx < 0 or xx >= nx:
-                        continue
-                    cc = (z * ny + y) * nx + xx
-                    for j in range(cstart[cc], cstart[cc + 1]):
-                        if j == i:
-                            continue
-                        rx = x[i, 0] - x[j, 0]
-                        ry = x[i, 1] - x[j, 1]
-                        rz = x[i, 2] - x[j, 2]
-                        if rx * rx + ry * ry + rz * rz < cutoff2:
-                            if fill:
-                                index[k] = j
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+        for z in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
+            for y in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
+                row = (z * ny + y) * nx
+                j0, j1 = cstart[row + x_lo], cstart[row + x_hi + 1]
+                if fill:
+                    for j in range(j0, j1):
+                        rx = xi0 - x[j, 0]
+                        ry = xi1 - x[j, 1]
+                        rz = xi2 - x[j, 2]
+                        if rx * rx + ry * ry + rz * rz < cutoff2 and j != i:
+                            index[k] = j
                             k += 1
+                else:
+                    # branch-free, so the count vectorises
+                    for j in range(j0, j1):
+                        rx = xi0 - x[j, 0]
+                        ry = xi1 - x[j, 1]
+                        rz = xi2 - x[j, 2]
+                        k += (rx * rx + ry * ry + rz * rz < cutoff2) and j != i
         if not fill:
             counts[i] = k
 
@@ -160,7 +163,10 @@ def build(x: np.ndarray, h_max: float, skin: float) -> tuple[np.ndarray, Neighbo
 
     The caller must reorder its particle arrays by `order` before using the list."""
     cutoff = 2.0 * h_max + skin
-    lo, dims, size = cell_grid(x, cutoff)
+    # cells of half the cutoff, searched two each way: 125 half-cells hold ~40 %
+    # fewer candidates than 27 full ones around the cutoff sphere
+    lo, dims, size = cell_grid(x, cutoff / CELL_SPLIT)
+    reach = int(np.ceil(cutoff / size - 1e-12))
     cells = np.empty(x.shape[0], dtype=np.int64)
     cell_index(x, lo, dims, size, cells)
     order = np.argsort(cells, kind="stable")
@@ -170,10 +176,10 @@ def build(x: np.ndarray, h_max: float, skin: float) -> tuple[np.ndarray, Neighbo
     n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     dummy = np.zeros(1, dtype=np.int64)
-    _scan(xs, cells, cstart, dims, cutoff * cutoff, counts, dummy, dummy, False)
+    _scan(xs, cells, cstart, dims, reach, cutoff * cutoff, counts, dummy, dummy, False)
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
     index = np.empty(int(start[-1]), dtype=np.int64)
-    _scan(xs, cells, cstart, dims, cutoff * cutoff, counts, start, index, True)
+    _scan(xs, cells, cstart, dims, reach, cutoff * cutoff, counts, start, index, True)
     return order, NeighbourList(start=start, index=index, cutoff=cutoff, skin=skin,
                                 h_max=h_max, x_ref=xs)

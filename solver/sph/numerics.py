@@ -49,6 +49,10 @@ class Numerics:
                     raise SPHInputError(f.name, v, "true | false")
                 continue
             lo, hi = _RANGES[f.name]
+            if f.type in (int, "int"):
+                if not isinstance(v, int) or isinstance(v, bool) or not (lo <= v <= hi):
+                    raise SPHInputError(f.name, v, f"an integer in [{lo:g}, {hi:g}]")
+                continue
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not (lo <= v <= hi):
                 raise SPHInputError(f.name, v, f"[{lo:g}, {hi:g}]")
 

@@ -77,9 +77,9 @@ def rotate_jaumann(sig, w01, w02, w12, dt, out):
 
 
 @njit(cache=True)
-def symmetric_eigen(m, vals, vecs):
-    """Eigenvalues and eigenvectors (columns) of a symmetric 3x3 by cyclic Jacobi."""
-    a = m.copy()
+def symmetric_eigen(a, vals, vecs):
+    """Eigenvalues and eigenvectors (columns) of a symmetric 3x3 by cyclic Jacobi;
+    `a` is overwritten (it ends diagonal). No allocation: this runs per particle."""
     for r in range(3):
         for k in range(3):
             vecs[r, k] = 1.0 if r == k else 0.0
@@ -114,24 +114,52 @@ def symmetric_eigen(m, vals, vecs):
         vals[k] = a[k, k]
 
 
+#: Relative accuracy of `largest_principal` near repeated roots, where acos loses
+#: half the digits (~sqrt(machine eps)); the tension gate keeps this margin.
+PRINCIPAL_RTOL = 1e-7
+
+
+@njit(cache=True, inline="always")
+def largest_principal(s0, s1, s2, s3, s4, s5):
+    """Largest eigenvalue of the symmetric stress (Voigt xx, yy, zz, xy, yz, zx), in
+    closed form (trigonometric solution of the characteristic cubic), and the scale
+    |mean| + deviatoric norm its error is relative to (PRINCIPAL_RTOL)."""
+    q = (s0 + s1 + s2) / 3.0
+    d0, d1, d2 = s0 - q, s1 - q, s2 - q
+    p = math.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (s3 * s3 + s4 * s4 + s5 * s5)) / 6.0)
+    if p == 0.0:
+        return q, abs(q)
+    # B = (A - q I) / p, scaled first so that p^3 cannot underflow; r = det(B) / 2
+    ip = 1.0 / p
+    b0, b1, b2, b3, b4, b5 = d0 * ip, d1 * ip, d2 * ip, s3 * ip, s4 * ip, s5 * ip
+    det = b0 * (b1 * b2 - b4 * b4) - b3 * (b3 * b2 - b4 * b5) + b5 * (b3 * b4 - b1 * b5)
+    r = min(1.0, max(-1.0, 0.5 * det))
+    return q + 2.0 * p * math.cos(math.acos(r) / 3.0), abs(q) + p
+
+
 @njit(cache=True)
-def artificial_stress(sig, rho, eps, floor, out):
+def artificial_stress(sig, rho, eps, floor, out, work, vals, vecs):
     """Gray-Monaghan-Swift artificial stress / rho^2 (Voigt) of one particle; True if
     non-zero. Only principal stresses above `floor` (Pa) get a repulsive counterpart:
-    round-off tension in an unloaded body is not worth a pair pass."""
-    # Cheap bound first: no principal stress can be tensile if every Gershgorin disc
-    # lies below zero, the usual case in a crushing foam.
-    g0 = sig[0] + abs(sig[3]) + abs(sig[5])
-    g1 = sig[1] + abs(sig[3]) + abs(sig[4])
-    g2 = sig[2] + abs(sig[4]) + abs(sig[5])
+    round-off tension in an unloaded body is not worth a pair pass. work (3, 3),
+    vals (3,) and vecs (3, 3) are scratch, so nothing is allocated per particle."""
     for k in range(6):
         out[k] = 0.0
-    if g0 <= floor and g1 <= floor and g2 <= floor:
+    # Gates, cheapest first: no principal stress can be tensile if every Gershgorin
+    # disc lies below the floor (the usual case in a crushing foam); then the
+    # closed-form largest principal stress; the eigenvectors (Jacobi) are only
+    # needed for the few particles really in tension.
+    if (sig[0] + abs(sig[3]) + abs(sig[5]) <= floor and sig[1] + abs(sig[3]) + abs(sig[4]) <= floor
+            and sig[2] + abs(sig[4]) + abs(sig[5]) <= floor):
         return False
-    m = np.array(((sig[0], sig[3], sig[5]), (sig[3], sig[1], sig[4]), (sig[5], sig[4], sig[2])))
-    vals = np.empty(3)
-    vecs = np.empty((3, 3))
-    symmetric_eigen(m, vals, vecs)
+    top, scale = largest_principal(sig[0], sig[1], sig[2], sig[3], sig[4], sig[5])
+    if top + PRINCIPAL_RTOL * scale <= floor:
+        return False
+    work[0, 0], work[1, 1], work[2, 2] = sig[0], sig[1], sig[2]
+    work[0, 1] = work[1, 0] = sig[3]
+    work[1, 2] = work[2, 1] = sig[4]
+    work[0, 2] = work[2, 0] = sig[5]
+    symmetric_eigen(work, vals, vecs)
     any_t = False
     for a in range(3):
         if vals[a] > floor:
@@ -163,6 +191,9 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
         rot = np.empty(6)
         deps = np.empty(6)
         out = np.empty(6)
+        eig_a = np.empty((3, 3))
+        eig_vals = np.empty(3)
+        eig_vecs = np.empty((3, 3))
         for i in range(lo, hi):
             d00 = L[i, 0]
             d11 = L[i, 4]
@@ -197,5 +228,6 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
                 srho2[i, k] = out[k] / r2
             pmod = par[m, P_K] + 4.0 / 3.0 * par[m, P_G]
             has_r[i] = eps_as > 0.0 and artificial_stress(out, rho[i], eps_as,
-                                                          TENSION_FLOOR * pmod, rstress[i])
+                                                          TENSION_FLOOR * pmod, rstress[i],
+                                                          eig_a, eig_vals, eig_vecs)
             csound[i] = math.sqrt(pmod / rho[i])
