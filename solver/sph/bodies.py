@@ -173,7 +173,14 @@ def cage(position, size=(16e-3, 12e-3, 10e-3), window=(0.0, 0.0), **kw) -> Rigid
                      par=np.array([bx, by, bz, wx, wy, 0, 0, bound]), position=position, **kw)
 
 
-def flat_punch(position, diameter=5e-3, length=10e-3, **kw) -> RigidBody:
+#: Indenter length (m): longer than the prism is tall plus the deepest indentation,
+#: so the indenter's far end never meets the specimen. (A 10 mm flat punch driven
+#: 10 mm deep brought its back face level with the top surface, and the particles
+#: piled up around it pressed on that face: a spurious force jump at 10 mm.)
+INDENTER_LENGTH = 40e-3
+
+
+def flat_punch(position, diameter=5e-3, length=INDENTER_LENGTH, **kw) -> RigidBody:
     """Flat indenter: cylinder of `diameter` (m); origin at the centre of its flat face."""
     a = 0.5 * diameter
     if not (a > 0.0 and length > 0.0):
@@ -183,7 +190,8 @@ def flat_punch(position, diameter=5e-3, length=10e-3, **kw) -> RigidBody:
                      par=np.array([a, length, 0, 0, 0, 0, 0, bound]), position=position, **kw)
 
 
-def sharp_punch(position, diameter=5e-3, cone_angle_deg=55.0, length=15e-3, **kw) -> RigidBody:
+def sharp_punch(position, diameter=5e-3, cone_angle_deg=55.0, length=INDENTER_LENGTH,
+                **kw) -> RigidBody:
     """Sharp indenter: cylinder of `diameter` (m) ending in a cone of included angle
     `cone_angle_deg` (a 55 deg cone on 5 mm is 4.8 mm tall); origin at the tip."""
     a = 0.5 * diameter
