@@ -92,10 +92,13 @@ def _indent(args) -> int:
     h = r.history
     res = {"depth_mm": [d * 1e3 for d in h.depth_m], "force_n": list(h.force_n),
            "peak_force_n": r.peak_force_n, "particles": r.sim.p.n, "wall_s": r.wall_s,
-           "max_ke_ratio": r.max_ke_ratio}
+           "max_ke_ratio": r.max_ke_ratio, "increments": r.increments}
     if args.json:
         print(json.dumps(res))
     else:
         print(f"{args.tip} indent, {res['particles']} particles: peak {res['peak_force_n']:.1f} N, "
               f"max KE/IE {res['max_ke_ratio']:.3g}, {res['wall_s']:.1f} s")
+        for inc in r.increments:
+            print(f"  {inc['depth_mm']:5.1f} mm: loading {inc['ramp_force_n']:8.1f} N, "
+                  f"end of hold {inc['hold_force_n']:8.1f} N")
     return 0

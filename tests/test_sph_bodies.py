@@ -1,5 +1,6 @@
 """Rigid-body motions and shapes, without particles (exact kinematics)."""
 import numpy as np
+import pytest
 
 from solver.sph import cage, flat_punch, sharp_punch
 from solver.sph.shapes import shape_sdf
@@ -50,3 +51,25 @@ def test_shape_distances():
     assert np.isclose(s.par[2], 2.5e-3 / np.tan(half))       # cone height ~4.8 mm
     d, *n = shape_sdf(s.shape, s.par, 1e-3 * np.cos(half), 0.0, -1e-3 * np.sin(half))
     assert np.isclose(d, 1e-3)                                # 1 mm from the tip, along the axis-normal
+
+
+def test_increment_forces_of_a_staircase_history():
+    """Loading force = mean over the ramp's last quarter, hold force = the last
+    sample of the hold, one entry per increment (a synthetic history, exact)."""
+    from solver.sph.drivers import History, increment_forces
+
+    ramp, hold, step = 1.0, 0.25, 2e-3
+    h = History()
+    for t in np.arange(0.0, 2.5 + 1e-9, 0.05):
+        k = min(int(t // 1.25), 1)
+        local = t - k * 1.25
+        h.time_s.append(t)
+        # force rises linearly during each ramp (100 N per increment), relaxes by 20 N in the hold
+        h.force_n.append(100.0 * (k + min(local / ramp, 1.0)) - (20.0 if local > ramp else 0.0))
+    inc = increment_forces(h, step, ramp, hold)
+    assert [i["depth_mm"] for i in inc] == [2.0, 4.0]
+    # samples at local 0.75, 0.80, ..., 1.00 of the ramp: mean of 75..100 N is 87.5 N
+    assert inc[0]["ramp_force_n"] == pytest.approx(87.5)
+    assert inc[0]["hold_force_n"] == pytest.approx(80.0)
+    assert inc[1]["ramp_force_n"] == pytest.approx(187.5)
+    assert inc[1]["hold_force_n"] == pytest.approx(180.0)

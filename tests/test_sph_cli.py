@@ -3,6 +3,7 @@ import json
 import xml.etree.ElementTree as ET
 
 import h5py
+import pytest
 
 from protocols.cli import main
 
@@ -29,7 +30,10 @@ def test_indent_json_and_outputs(tmp_path, capsys):
                  "--plot", str(png), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"depth_mm", "force_n", "peak_force_n", "particles", "wall_s",
-                        "max_ke_ratio"}
+                        "max_ke_ratio", "increments"}
+    # the chapter-3 staircase: five 2 mm increments, each with its loading and hold force
+    assert [inc["depth_mm"] for inc in out["increments"]] == pytest.approx([2, 4, 6, 8, 10])
+    assert all(inc["ramp_force_n"] > 0 and inc["hold_force_n"] > 0 for inc in out["increments"])
     assert out["particles"] == 3 * 3 * 6
     assert abs(max(out["depth_mm"]) - 10.0) < 1e-9
     assert out["peak_force_n"] == max(out["force_n"]) > 0

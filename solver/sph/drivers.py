@@ -102,10 +102,40 @@ class RunResult:
     sim: Simulation
     wall_s: float
     max_ke_ratio: float
+    increments: list = field(default_factory=list)
 
     @property
     def peak_force_n(self) -> float:
         return float(max(self.history.force_n)) if self.history.force_n else 0.0
+
+
+#: Share of each ramp, at its end, over which the loading force is averaged.
+RAMP_END_SHARE = 0.25
+
+
+def increment_forces(hist: History, depth_step: float, ramp_time: float,
+                     hold_time: float) -> list[dict]:
+    """Per staircase increment: depth (mm), the loading force (N, mean over the last
+    RAMP_END_SHARE of the ramp) and the force at the end of the hold (N).
+
+    The two differ by the rate-dependent part of the response (artificial viscosity
+    in the shear zone round the indenter, damping): the hold force is the closer to
+    quasi-static, the ramp force is what a fast test machine would read."""
+    t = np.asarray(hist.time_s)
+    f = np.asarray(hist.force_n)
+    period = ramp_time + hold_time
+    out = []
+    n = int(round(t[-1] / period)) if t.size else 0
+    for k in range(n):
+        start = k * period
+        load = (t >= start + (1.0 - RAMP_END_SHARE) * ramp_time) & (t <= start + ramp_time)
+        # the hold ends where the next ramp starts; the run's last sample ends the last
+        held = np.flatnonzero(t < start + period) if k < n - 1 else np.arange(t.size)
+        if not load.any() or held.size == 0:
+            break
+        out.append({"depth_mm": (k + 1) * depth_step * 1e3, "ramp_force_n": float(f[load].mean()),
+                    "hold_force_n": float(f[held[-1]])})
+    return out
 
 
 def _drive(sim: Simulation, hist: History, until: float, every: int, sample, on_sample) -> float:
@@ -157,7 +187,8 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
     hist = History()
     wall = _drive(sim, hist, total, every,
                   lambda: hist.record(sim, body, depth(sim.t), body.position), on_sample)
-    return RunResult(hist, sim, wall, _max_ke_ratio(hist, KE_RATIO_FROM * depth_step))
+    return RunResult(hist, sim, wall, _max_ke_ratio(hist, KE_RATIO_FROM * depth_step),
+                     increment_forces(hist, depth_step, ramp, hold_fraction * ramp))
 
 
 def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resolution: int = 16,
