@@ -141,9 +141,9 @@ def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, a
 
 @njit(cache=True, inline="always")
 def _pair_art(i, j, x, h, dx0, rstress, n_exp):
-    """f_ij^n (R_i + R_j) . grad_i W_ij / m_j of the pair (i, j) (1/kg m/s^2): the
-    artificial-stress acceleration of i per unit source mass (m_j) and, with the
-    opposite sign per unit m_i, that of j. Both particles from the same arrays."""
+    """f_ij^n (R_i + R_j) . grad_i W_ij of the pair (i, j) (m/s^2 per kg of source
+    mass): times m_j the artificial-stress acceleration of i, times -m_i that of j.
+    Both particles from the same arrays."""
     r0 = x[i, 0] - x[j, 0]
     r1 = x[i, 1] - x[j, 1]
     r2 = x[i, 2] - x[j, 2]
@@ -202,10 +202,10 @@ def accelerations_with_art(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csoun
             c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, x, v, mass, h, rho,
                                    srho2, csound, alpha, beta)
             d0, d1, d2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
-            on = mass[j] if (has_r[i] or has_r[j]) else 0.0
-            d0 *= on
-            d1 *= on
-            d2 *= on
+            mj_on = mass[j] if (has_r[i] or has_r[j]) else 0.0
+            d0 *= mj_on
+            d1 *= mj_on
+            d2 *= mj_on
             a0 += c0 + d0
             a1 += c1 + d1
             a2 += c2 + d2

@@ -256,9 +256,8 @@ class Simulation:
             g = self.ghosts
             wp, wn, wv, wmu = self._packed_walls
             ghost_accelerations(p.x, p.v, p.rho, p.h, self.srho2, self.csound, g.x, g.v, g.mass,
-                                g.rho, g.h, g.srho2, g.csound, g.wall, self.ghost_rows, self.gstart,
-                                self.gindex,
-                                num.alpha, num.beta, self.aw)
+                                g.rho, g.h, g.srho2, g.csound, g.wall, self.ghost_rows,
+                                self.gstart, self.gindex, num.alpha, num.beta, self.aw)
             walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par, self.aw,
                                     wp, wn, wv, wmu, num.contact_stiffness_factor,
                                     num.contact_damping_ratio, num.friction_stop_fraction, dt,

@@ -181,9 +181,9 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
     """Advance density, h, stress and material state of every particle by dt (s).
 
     The density is capped at max_rho_ratio rho0 (a particle trapped at a sharp edge
-    must not shrink its h to nothing). Writes srho2 = sigma / rho^2, the artificial stress, csound = sqrt(M / rho) and
-    eint += V sigma : D dt (J). bad[c] receives the first particle (row) of chunk c
-    whose stress update did not converge, else -1."""
+    must not shrink its h to nothing). Writes srho2 = sigma / rho^2, the artificial
+    stress, csound = sqrt(M / rho) and eint += V sigma : D dt (J). bad[c] receives
+    the first particle (row) of chunk c whose stress update did not converge, else -1."""
     n = rho.shape[0]
     for c in prange(nchunk):
         lo, hi = chunk_bounds(n, nchunk, c)
