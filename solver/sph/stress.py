@@ -76,6 +76,16 @@ def rotate_jaumann(sig, w01, w02, w12, dt, out):
     out[5] = t20 * q00 + t21 * q01 + t22 * q02
 
 
+@njit(cache=True, inline="always")
+def _rotate_columns(m, p, r, c, s):
+    """Columns p, r of the 3 x 3 m <- (c m_p - s m_r, s m_p + c m_r) (a Givens step)."""
+    for k in range(3):
+        mkp = m[k, p]
+        mkr = m[k, r]
+        m[k, p] = c * mkp - s * mkr
+        m[k, r] = s * mkp + c * mkr
+
+
 @njit(cache=True)
 def symmetric_eigen(a, vals, vecs):
     """Eigenvalues and eigenvectors (columns) of a symmetric 3x3 by cyclic Jacobi;
@@ -95,21 +105,10 @@ def symmetric_eigen(a, vals, vecs):
                 t = (1.0 if th >= 0.0 else -1.0) / (abs(th) + math.sqrt(th * th + 1.0))
                 c = 1.0 / math.sqrt(t * t + 1.0)
                 s = t * c
-                for k in range(3):
-                    akp = a[k, p]
-                    akr = a[k, r]
-                    a[k, p] = c * akp - s * akr
-                    a[k, r] = s * akp + c * akr
-                for k in range(3):
-                    apk = a[p, k]
-                    ark = a[r, k]
-                    a[p, k] = c * apk - s * ark
-                    a[r, k] = s * apk + c * ark
-                for k in range(3):
-                    vkp = vecs[k, p]
-                    vkr = vecs[k, r]
-                    vecs[k, p] = c * vkp - s * vkr
-                    vecs[k, r] = s * vkp + c * vkr
+                # a <- G^T a G, vecs <- vecs G (G the plane rotation in p, r)
+                _rotate_columns(a, p, r, c, s)
+                _rotate_columns(a.T, p, r, c, s)
+                _rotate_columns(vecs, p, r, c, s)
     for k in range(3):
         vals[k] = a[k, k]
 
