@@ -30,14 +30,11 @@ from rig.axes import AXES, axis_index, mode_index
 from rig.commands import RigCommands
 from rig.event_monitor import (ACTIONS, EXIT_ACTION, EXIT_DONE, EXIT_MONITOR, EXIT_NAMES,
                                EXIT_TIMEOUT)
-from rig.tick_loop import NREC
+from rig.layout import COLUMNS, NREC, REC_LOAD, REC_POSE, REC_TIME
 from rig.waveform import move
 
-#: Column names of the raw and recorded rows (rig/tick_loop.py).
-COLUMNS = (["time_s"] + [f"load_{c}" for c in ("Fx_n", "Fy_n", "Fz_n", "Mx_nm", "My_nm", "Mz_nm")]
-           + [f"pose_{a}" for a in AXES] + [f"setpoint_{a}" for a in AXES]
-           + [f"cage_{a}" for a in AXES])
-assert len(COLUMNS) == NREC
+#: Column names of the raw and recorded rows: rig/layout.py (with their UNITS).
+COLUMNS = list(COLUMNS)
 
 
 def check_plan(msgs: list[Msg]) -> None:
@@ -202,8 +199,8 @@ class RunEngine:
     def _event(self, res, step_name: str) -> None:
         last = res.raw[-1] if len(res.raw) else np.zeros(NREC)
         doc = {"name": EXIT_NAMES[res.exit_code], "step": step_name,
-               "rig_time_s": float(last[0]), "loads": last[1:7].tolist(),
-               "pose": last[7:13].tolist()}
+               "rig_time_s": float(last[REC_TIME]), "loads": last[REC_LOAD:REC_LOAD + 6].tolist(),
+               "pose": last[REC_POSE:REC_POSE + 6].tolist()}
         if res.exit_code == EXIT_TIMEOUT:
             doc.update(action="continue", detail="the settle condition was not met in time")
             self.emit("event", doc)

@@ -24,7 +24,7 @@ from rig.errors import RigError
 from rig.event_monitor import Monitor
 from rig.fixtures import coupling
 from rig.machine import Machine, SegmentResult
-from rig.servo import AX_VLIG
+from rig.layout import AX_VLIG
 from rig.tick_loop import SETTLE_ALL
 from rig.waveform import Waveform, move
 from solver.factory import make as make_specimen

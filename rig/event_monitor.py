@@ -26,7 +26,7 @@ from rig.errors import RigError
 KINDS = ("load", "pose", "error")
 ACTIONS = ("stop_hold", "abort", "unload")
 ACT_STOP_HOLD, ACT_ABORT, ACT_UNLOAD = 0, 1, 2
-MON_CH, MON_LO, MON_HI, MON_ACT = 0, 1, 2, 3
+from rig.layout import FB_ERROR, FB_LOAD, FB_POSE, MON_ACT, MON_CH, MON_HI, MON_LO  # noqa: F401
 
 # tick-loop exit codes
 EXIT_DONE, EXIT_MONITOR, EXIT_CAPACITY, EXIT_TRAVEL = 0, 1, 2, 3
@@ -61,7 +61,7 @@ class Monitor:
 
     @property
     def channel(self) -> int:
-        return KINDS.index(self.kind) * 6 + axis_index(self.axis)
+        return (FB_LOAD, FB_POSE, FB_ERROR)[KINDS.index(self.kind)] + axis_index(self.axis)
 
     @property
     def label(self) -> str:

@@ -29,5 +29,5 @@ def coupling(setup: str, config: RigConfig, pushrod_length_m: float | None = Non
                             ("joint_friction", mu, 0.0, 1.0), ("ball_radius_m", r, 1e-4, 0.1)):
         if not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
             raise RigError(name, v, f"[{lo:g}, {hi:g}]")
-    return FixtureCoupling(kind=setup, pushrod_length_m=float(length), joint_friction=float(mu),
+    return FixtureCoupling(kind=setup, joint_height_m=float(length), joint_friction=float(mu),
                            ball_radius_m=float(r), stick_angle_rad=f.stick_angle_rad)

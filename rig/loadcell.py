@@ -10,28 +10,26 @@ of mass r_c in the cell frame), seen in the cell frame as it tilts (small angles
 F = (m g ry, -m g rx, -m g), M = r_c x F. Auto-zero stores the mean raw reading and
 the pose at that moment. C is the identity unless a crosstalk matrix is given.
 Arrays: `lcp[channel, LC_*]`, `lcx` (6x6 crosstalk), `lcg` = (m, rcx, rcy, rcz,
-comp on, g-reading at zero x6).
+comp on, g-reading at zero x6); indices in rig/layout.py.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-LC_OFFSET, LC_ZERO, LC_NOISE = 0, 1, 2
-NLC = 3
-G_MASS, G_RCX, G_RCY, G_RCZ, G_COMP, G_AT_ZERO = 0, 1, 2, 3, 4, 5
-NLCG = 11
+from rig.layout import (LC_NOISE, LC_OFFSET, LC_ZERO, LCG_AT_ZERO, LCG_COMP, LCG_MASS,
+                        LCG_RCX, LCG_RCY, LCG_RCZ, NLC, NLCG)
 GRAVITY_M_S2 = 9.80665
 
 
 @njit(cache=True)
 def gravity_wrench(lcg, pose, out):
     """Weight of the fixture in the cell frame at `pose` (small rotations)."""
-    mg = lcg[G_MASS] * GRAVITY_M_S2
+    mg = lcg[LCG_MASS] * GRAVITY_M_S2
     fx = mg * pose[4]
     fy = -mg * pose[3]
     fz = -mg
-    rx, ry, rz = lcg[G_RCX], lcg[G_RCY], lcg[G_RCZ]
+    rx, ry, rz = lcg[LCG_RCX], lcg[LCG_RCY], lcg[LCG_RCZ]
     out[0] = fx
     out[1] = fy
     out[2] = fz
@@ -51,8 +49,8 @@ def read(lcp, lcx, lcg, w_spec, pose, noisy, gw, out):
         acc += lcp[i, LC_OFFSET] - lcp[i, LC_ZERO]
         if noisy:
             acc += lcp[i, LC_NOISE] * np.random.standard_normal()
-        if lcg[G_COMP] != 0.0:
-            acc -= gw[i] - lcg[G_AT_ZERO + i]
+        if lcg[LCG_COMP] != 0.0:
+            acc -= gw[i] - lcg[LCG_AT_ZERO + i]
         out[i] = acc
 
 
@@ -64,9 +62,9 @@ def arrays(offset, noise, crosstalk=None, mass_kg=0.0, com_m=(0.0, 0.0, 0.0),
     lcp[:, LC_NOISE] = noise
     lcx = np.eye(6) if crosstalk is None else np.array(crosstalk, dtype=float)
     lcg = np.zeros(NLCG)
-    lcg[G_MASS] = mass_kg
-    lcg[G_RCX:G_RCZ + 1] = com_m
-    lcg[G_COMP] = 1.0 if compensate else 0.0
+    lcg[LCG_MASS] = mass_kg
+    lcg[LCG_RCX:LCG_RCZ + 1] = com_m
+    lcg[LCG_COMP] = 1.0 if compensate else 0.0
     return lcp, lcx, lcg
 
 
@@ -75,10 +73,10 @@ def auto_zero(lcp, lcx, lcg, w_spec, pose) -> None:
     lcp[:, LC_ZERO] = 0.0
     gw = np.zeros(6)
     out = np.zeros(6)
-    comp = lcg[G_COMP]
-    lcg[G_COMP] = 0.0
+    comp = lcg[LCG_COMP]
+    lcg[LCG_COMP] = 0.0
     read(lcp, lcx, lcg, np.asarray(w_spec, float), np.asarray(pose, float), False, gw, out)
-    lcg[G_COMP] = comp
+    lcg[LCG_COMP] = comp
     lcp[:, LC_ZERO] = out
     gravity_wrench(lcg, np.asarray(pose, float), gw)
-    lcg[G_AT_ZERO:G_AT_ZERO + 6] = gw
+    lcg[LCG_AT_ZERO:LCG_AT_ZERO + 6] = gw

@@ -24,11 +24,13 @@ from rig.errors import RigError
 from rig.event_monitor import EXIT_RESOLVE, EXIT_STOP_REQUEST, EXIT_TIMEOUT, monitor_array
 from rig.loadcell import arrays as loadcell_arrays
 from rig.loadcell import auto_zero
-from rig.servo import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
-                       AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, encoder)
-from rig.tick_loop import (NREC, NSEG, SG_DT, SG_MAXTICKS, SG_NOISE, SG_OSC_COUNT,
-                           SG_OSC_RATIO, SG_OSC_SUST, SG_OSC_WIN, SG_SEED, SG_SETTLE_AXIS, SG_SETTLE_TICKS,
-                           SG_SETTLE_TOL, SG_SPEEDUP, SG_T0, SG_TAU0, SG_WFEND, run_segment)
+from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
+                        AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, NREC, NSEG,
+                        REC_LOAD, SEG_DT, SEG_MAXTICKS, SEG_NOISE, SEG_OSC_COUNT, SEG_OSC_RATIO,
+                        SEG_OSC_SUST, SEG_OSC_WIN, SEG_SEED, SEG_SETTLE_AXIS, SEG_SETTLE_TICKS,
+                        SEG_SETTLE_TOL, SEG_SPEEDUP, SEG_T0, SEG_TAU0, SEG_WFEND)
+from rig.servo import encoder
+from rig.tick_loop import run_segment
 from rig.waveform import Waveform, hold, pack
 
 #: The tick loop returns to Python at least this often (rig s) to stream data.
@@ -77,6 +79,7 @@ class Machine:
         self.load = np.zeros(6)
         self.rig_time_s = 0.0
         self.segments = 0
+        self.resolves = 0          # specimen re-solves asked for by its kernel
         self.zeroed = False
         self.estopped = False
         self.stop_requested = False
@@ -92,7 +95,7 @@ class Machine:
         return np.array([encoder(self.ax, a) for a in range(6)]) - self.ax[:, AX_REF]
 
     def cage_pose(self) -> np.ndarray:
-        return self.specimen.arrays[:6].copy()
+        return self.specimen.state().cage_pose
 
     # -------------------------------------------------------------- switching
     def set_mode(self, a: int, mode: int, setpoint: float | None = None) -> None:
@@ -144,20 +147,20 @@ class Machine:
     def _seg_array(self, wf_end: float, max_rig_s: float, settle) -> np.ndarray:
         c = self.config
         seg = np.zeros(NSEG)
-        seg[SG_DT] = self.clock.tick_s
-        seg[SG_SPEEDUP] = self.clock.speedup
-        seg[SG_T0] = self.rig_time_s
-        seg[SG_MAXTICKS] = self.clock.ticks(max_rig_s)
-        seg[SG_WFEND] = wf_end
-        seg[SG_SETTLE_AXIS] = -1 if settle is None else settle[0]
-        seg[SG_SETTLE_TOL] = 0.0 if settle is None else settle[1]
-        seg[SG_SETTLE_TICKS] = 0 if settle is None else self.clock.ticks(settle[2])
-        seg[SG_SEED] = (c.noise_seed + 7919 * self.segments) % (2 ** 31)
-        seg[SG_NOISE] = 1.0 if np.any(c.lc_noise > 0) else 0.0
-        seg[SG_OSC_WIN] = self.clock.ticks(c.osc_window_s)
-        seg[SG_OSC_RATIO] = c.osc_growth
-        seg[SG_OSC_COUNT] = c.osc_windows
-        seg[SG_OSC_SUST] = c.osc_sustained_windows
+        seg[SEG_DT] = self.clock.tick_s
+        seg[SEG_SPEEDUP] = self.clock.speedup
+        seg[SEG_T0] = self.rig_time_s
+        seg[SEG_MAXTICKS] = self.clock.ticks(max_rig_s)
+        seg[SEG_WFEND] = wf_end
+        seg[SEG_SETTLE_AXIS] = -1 if settle is None else settle[0]
+        seg[SEG_SETTLE_TOL] = 0.0 if settle is None else settle[1]
+        seg[SEG_SETTLE_TICKS] = 0 if settle is None else self.clock.ticks(settle[2])
+        seg[SEG_SEED] = (c.noise_seed + 7919 * self.segments) % (2 ** 31)
+        seg[SEG_NOISE] = 1.0 if np.any(c.lc_noise > 0) else 0.0
+        seg[SEG_OSC_WIN] = self.clock.ticks(c.osc_window_s)
+        seg[SEG_OSC_RATIO] = c.osc_growth
+        seg[SEG_OSC_COUNT] = c.osc_windows
+        seg[SEG_OSC_SUST] = c.osc_sustained_windows
         return seg
 
     def run(self, label: str, waveforms: dict[int, Waveform], settle=None,
@@ -177,22 +180,21 @@ class Machine:
         max_rig = wf_end / self.clock.speedup + self.clock.tick_s + settle_max_rig_s
         seg = self._seg_array(wf_end, max_rig, settle)
         wt, wv, wn = pack(wfs)
-        n = int(seg[SG_MAXTICKS])
+        n = int(seg[SEG_MAXTICKS])
         chunk = self.clock.ticks(CHUNK_RIG_S)
         rec = np.zeros((n, NREC))
         mon = monitor_array(self.monitors)
-        sp = self.specimen
+        kernel = self.specimen.kernel()
         t0 = time.perf_counter()
         done, code, detail, blocks = 0, EXIT_TIMEOUT, -1, []
         while done < n:
-            seg[SG_T0] = self.rig_time_s + done * self.clock.tick_s
-            seg[SG_TAU0] = done * self.clock.tick_s * self.clock.speedup
-            seg[SG_MAXTICKS] = min(chunk, n - done)
-            seg[SG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
+            seg[SEG_T0] = self.rig_time_s + done * self.clock.tick_s
+            seg[SEG_TAU0] = done * self.clock.tick_s * self.clock.speedup
+            seg[SEG_MAXTICKS] = min(chunk, n - done)
+            seg[SEG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
             ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
-                                              wn, self.lcp, self.lcx, self.lcg, mon, sp.kind,
-                                              sp.fpar, sp.cols, sp.env, sp.arrays, self.wspec,
-                                              rec[done:])
+                                              wn, self.lcp, self.lcx, self.lcg, mon, kernel.kind,
+                                              kernel.par, kernel.state, self.wspec, rec[done:])
             block = rec[done:done + ticks]
             done += ticks
             blocks.append(self.acq.process(block))
@@ -202,8 +204,10 @@ class Machine:
                 code, detail = EXIT_STOP_REQUEST, -1
                 break
             if code == EXIT_RESOLVE:
-                # the specimen asked to re-solve (e.g. SPH leaving its tangent's region)
-                sp.resolve()
+                # the specimen asked to re-solve (e.g. SPH leaving its tangent's region):
+                # it re-equilibrates at the committed pose, the loop goes on from there
+                self.resolves += 1
+                self.specimen.resolve()
             elif code != EXIT_TIMEOUT:
                 break
         wall = time.perf_counter() - t0
@@ -211,7 +215,7 @@ class Machine:
         self.segments += 1
         self.rig_time_s += done * self.clock.tick_s
         if done:
-            self.load[:] = raw[-1, 1:7]
+            self.load[:] = raw[-1, REC_LOAD:REC_LOAD + 6]
         # the setpoints where the waveforms stopped (their end, or earlier on an event)
         tau_end = min(wf_end, done * self.clock.tick_s * self.clock.speedup)
         for a in range(6):

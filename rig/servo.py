@@ -4,8 +4,7 @@ and its encoder (numba kernels over the axis array).
     a = wn^2 (u - x) - 2 zeta wn v,  |a| <= a_max,  |v| <= v_max   (semi-implicit Euler)
 
 u is the servo command, x the actual position (m or rad). The encoder reads x
-quantised to its resolution. Axis-array layout `ax[axis, AX_*]` is shared with the
-tick loop; defaults (rig.toml, [servo]) are assumptions for a benchtop simulator:
+quantised to its resolution. Axis-array layout `ax[axis, AX_*]`: rig/layout.py; defaults (rig.toml, [servo]) are assumptions for a benchtop simulator:
 20 Hz natural frequency, damping 0.7.
 """
 from __future__ import annotations
@@ -14,12 +13,7 @@ import math
 
 from numba import njit
 
-AX_X, AX_V, AX_U, AX_WN, AX_ZETA, AX_VMAX, AX_AMAX, AX_ENC = 0, 1, 2, 3, 4, 5, 6, 7
-AX_TRAVEL, AX_CAP, AX_REF, AX_UREF, AX_MODE = 8, 9, 10, 11, 12
-AX_EPEAK, AX_EPREV, AX_GROW, AX_CROSS, AX_ESIGN, AX_OSC = 13, 14, 15, 16, 17, 18
-AX_VLIG = 19        # virtual-ligament stiffness (N/m, N.m/rad); 0 = off
-AX_SUST = 20        # windows of sustained oscillation
-NAX = 21
+from rig.layout import AX_AMAX, AX_ENC, AX_U, AX_V, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX  # noqa: F401
 
 
 @njit(cache=True)

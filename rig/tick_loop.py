@@ -1,23 +1,20 @@
 """The compiled tick loop: one plan segment at the control tick, in numba.
 
 Numba's on-disk cache (cache=True) invalidates a function only when its own source
-file changes; this loop inlines the specimen kernels (solver/kernel.py, winkler.py,
-ball_joint.py), the PID and the servo. After editing any of those, delete the
-__pycache__ folders (CI starts without a cache).
+file changes; this loop inlines the specimen dispatch (solver/dispatch.py and the
+kernels it calls: solver/foams.py, ball_joint.py, winkler.py, linear.py, proxy.py),
+the PID and the servo. After editing any of those, delete the __pycache__ folders
+(CI starts without a cache).
 
 Each tick (DESIGN.md, "Time model"): read the load cell and encoders, run each
 axis's controller for its mode, advance the servos, ask the specimen for its
-reaction at the new pose (its compiled kernel, solver/kernel.py), check the event
-monitors and the built-in guards, and sample the raw DAQ channels. The loop returns
-to Python only at the segment's end, on an event, or when the specimen asks for a
-re-solve.
+reaction at the new pose (`solver.dispatch.respond` over the specimen's kernel
+handle, solver/specimen.py), check the event monitors and the built-in guards, and
+sample the raw DAQ channels. The loop returns to Python only at the segment's end,
+on an event, or when the specimen asks for a re-solve (STATUS_RESOLVE).
 
-Segment array `seg[SG_*]`: tick (s), speedup, rig time at start (s), the most ticks,
-waveform end (waveform s), waveform time at start (s), settle axis (-1: none) / tolerance / ticks, noise seed,
-noise on, oscillation window (ticks) / growth ratio / growing windows /
-sustained windows. Raw record rows:
-(rig time s, loads 6, encoder pose relative to the reference 6, setpoints 6, the
-specimen's committed cage pose 6 = its state[0:6], see solver/specimen.py).
+Every packed index (segment array SEG_*, record columns REC_*, feedback FB_*, axis
+array AX_*, monitor rows MON_*) is named in rig/layout.py.
 """
 from __future__ import annotations
 
@@ -26,22 +23,18 @@ from numba import njit
 
 from controllers.pid import pid_step
 from rig.event_monitor import (EXIT_CAPACITY, EXIT_DONE, EXIT_MONITOR, EXIT_RESOLVE,
-                               EXIT_SPECIMEN, EXIT_TIMEOUT, EXIT_TRAVEL, EXIT_UNSTABLE,
-                               MON_CH, MON_HI, MON_LO)
+                               EXIT_SPECIMEN, EXIT_TIMEOUT, EXIT_TRAVEL, EXIT_UNSTABLE)
+from rig.layout import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
+                        AX_ENC, AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X,
+                        FB_ERROR, FB_LOAD, FB_POSE, MON_CH, MON_HI, MON_LO, NFB, REC_CAGE,
+                        REC_LOAD, REC_POSE, REC_SETPOINT, REC_TIME, SEG_DT, SEG_MAXTICKS,
+                        SEG_NOISE, SEG_OSC_COUNT, SEG_OSC_RATIO, SEG_OSC_SUST, SEG_OSC_WIN,
+                        SEG_SEED, SEG_SETTLE_AXIS, SEG_SETTLE_TICKS, SEG_SETTLE_TOL,
+                        SEG_SPEEDUP, SEG_T0, SEG_TAU0, SEG_WFEND, SETTLE_ALL)
 from rig.loadcell import read
-from rig.servo import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW, AX_MODE,
-                       AX_ENC, AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X, encoder,
-                       servo_step)
-from solver.kernel import respond
-from solver.specimen import STATUS_FAILED, STATUS_RESOLVE
-
-SG_DT, SG_SPEEDUP, SG_T0, SG_MAXTICKS, SG_WFEND = 0, 1, 2, 3, 4
-SG_SETTLE_AXIS, SG_SETTLE_TOL, SG_SETTLE_TICKS, SG_SEED, SG_NOISE = 5, 6, 7, 8, 9
-SG_OSC_WIN, SG_OSC_RATIO, SG_OSC_COUNT, SG_TAU0, SG_OSC_SUST = 10, 11, 12, 13, 14
-NSEG = 15
-NREC = 25
-#: settle axis code: every axis within SG_SETTLE_TOL encoder counts of its setpoint
-SETTLE_ALL = 6
+from rig.servo import encoder, servo_step
+from solver.codes import S_CAGE, STATUS_FAILED, STATUS_RESOLVE
+from solver.dispatch import respond
 
 
 @njit(cache=True)
@@ -90,16 +83,18 @@ def _oscillating(ax, a, e, win_end, ratio, count, sustained):
 
 @njit(cache=True)
 def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
-                kind, fpar, cols, env, sstate, wspec, rec):
-    """Run ticks until the segment ends or an event; returns (ticks, exit code, detail)."""
-    dt = seg[SG_DT]
-    speed = seg[SG_SPEEDUP]
-    nmax = int(seg[SG_MAXTICKS])
-    settle_axis = int(seg[SG_SETTLE_AXIS])
-    settle_need = int(seg[SG_SETTLE_TICKS])
-    win = int(seg[SG_OSC_WIN])
-    noisy = seg[SG_NOISE] != 0.0
-    np.random.seed(int(seg[SG_SEED]))
+                kind, spar, sstate, wspec, rec):
+    """Run ticks until the segment ends or an event; returns (ticks, exit code, detail).
+
+    (kind, spar, sstate) is the specimen's kernel handle; wspec (6) its last wrench."""
+    dt = seg[SEG_DT]
+    speed = seg[SEG_SPEEDUP]
+    nmax = int(seg[SEG_MAXTICKS])
+    settle_axis = int(seg[SEG_SETTLE_AXIS])
+    settle_need = int(seg[SEG_SETTLE_TICKS])
+    win = int(seg[SEG_OSC_WIN])
+    noisy = seg[SEG_NOISE] != 0.0
+    np.random.seed(int(seg[SEG_SEED]))
     wi = np.zeros(6, dtype=np.int64)
     load = np.zeros(6)
     gw = np.zeros(6)
@@ -107,11 +102,11 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
     rel = np.zeros(6)
     r = np.zeros(6)
     err = np.zeros(6)
-    fb = np.zeros(18)
+    fb = np.zeros(NFB)
     settled = 0
     unstable = -1
     for i in range(nmax):
-        tau = seg[SG_TAU0] + speed * (i * dt)
+        tau = seg[SEG_TAU0] + speed * (i * dt)
         for a in range(6):
             pose[a] = ax[a, AX_X]
         read(lcp, lcx, lcg, wspec, pose, noisy, gw, load)
@@ -119,14 +114,14 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
         for a in range(6):
             rel[a] = encoder(ax, a) - ax[a, AX_REF]
             r[a] = _waveform(wt, wv, wn, wi, a, tau)
-            if ax[a, AX_MODE] == 1.0:
+            if ax[a, AX_MODE] == 1.0:      # force control
                 # virtual ligament: a spring on the axis seen by the force loop
                 y = load[a] - ax[a, AX_VLIG] * rel[a]
                 err[a] = r[a] - y
                 v = pid_step(gains[1, a], pst[a], r[a], y, dt)
                 ax[a, AX_U] = ax[a, AX_UREF] - v
-                if _oscillating(ax, a, err[a], win_end, seg[SG_OSC_RATIO], seg[SG_OSC_COUNT],
-                                seg[SG_OSC_SUST]):
+                if _oscillating(ax, a, err[a], win_end, seg[SEG_OSC_RATIO], seg[SEG_OSC_COUNT],
+                                seg[SEG_OSC_SUST]):
                     unstable = a
             else:
                 err[a] = r[a] - rel[a]
@@ -134,17 +129,17 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 ax[a, AX_U] = ax[a, AX_REF] + v
             servo_step(ax, a, dt)
             pose[a] = ax[a, AX_X]
-        status = respond(kind, fpar, cols, env, sstate, pose, wspec)
+        status = respond(kind, spar, sstate, pose, wspec)
         row = rec[i]
-        row[0] = seg[SG_T0] + (i + 1) * dt
+        row[REC_TIME] = seg[SEG_T0] + (i + 1) * dt
         for a in range(6):
-            row[1 + a] = load[a]
-            row[7 + a] = rel[a]
-            row[13 + a] = r[a]
-            row[19 + a] = sstate[a]
-            fb[a] = load[a]
-            fb[6 + a] = rel[a]
-            fb[12 + a] = err[a]
+            row[REC_LOAD + a] = load[a]
+            row[REC_POSE + a] = rel[a]
+            row[REC_SETPOINT + a] = r[a]
+            row[REC_CAGE + a] = sstate[S_CAGE + a]
+            fb[FB_LOAD + a] = load[a]
+            fb[FB_POSE + a] = rel[a]
+            fb[FB_ERROR + a] = err[a]
         if unstable >= 0:
             return i + 1, EXIT_UNSTABLE, unstable
         if status == STATUS_FAILED:
@@ -160,15 +155,15 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 return i + 1, EXIT_MONITOR, k
         if status == STATUS_RESOLVE:
             return i + 1, EXIT_RESOLVE, -1
-        if tau >= seg[SG_WFEND]:
+        if tau >= seg[SEG_WFEND]:
             if settle_axis < 0:
                 return i + 1, EXIT_DONE, -1
             if settle_axis == SETTLE_ALL:
                 ok = True
                 for a in range(6):
-                    ok = ok and abs(err[a]) <= seg[SG_SETTLE_TOL] * ax[a, AX_ENC]
+                    ok = ok and abs(err[a]) <= seg[SEG_SETTLE_TOL] * ax[a, AX_ENC]
             else:
-                ok = abs(err[settle_axis]) <= seg[SG_SETTLE_TOL]
+                ok = abs(err[settle_axis]) <= seg[SEG_SETTLE_TOL]
             settled = settled + 1 if ok else 0
             if settled >= settle_need:
                 return i + 1, EXIT_DONE, -1

@@ -1,9 +1,14 @@
 """BSJ coupling: cage tilt relative to the pushrod solved against joint friction (numba).
 
+Works on any foam model (it calls the foam only through solver/foams.py). Parameters
+and state: the P_J_* and S_J_* entries of solver/codes.py.
+
 Geometry (small rotations, second order kept for the lift of the swinging cage): the
-ball centre c is the rig's attachment point; the cage bottom centre
-b = c + (-L th_y, L th_x, -L + L (th_x^2 + th_y^2) / 2) with th = rig rotation + phi,
-phi the cage's tilt relative to the pushrod (x, y). Cage moment balance about c:
+joint centre c is the rig's attachment point, a height L above the cage's bottom-face
+centre (L = P_J_HEIGHT: the socket on the cage top by default, or the long-pushrod
+pivot); the cage bottom centre b = c + (-L th_y, L th_x, -L + L (th_x^2 + th_y^2) / 2)
+with th = rig rotation + phi, phi the cage's tilt relative to the pushrod (x, y).
+Cage moment balance about c:
 
     M_foam(b) + (b - c) x F_foam + tau_joint(phi) = 0      (x and y components)
 
@@ -17,9 +22,9 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.specimen import STATUS_FAILED, STATUS_OK
-from solver.winkler import (F_MUJ, F_PUSHROD, F_RBALL, F_STICKJ, S_JSLIP, S_PHI,
-                            foam_wrench)
+from solver.codes import (P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE, S_J_PHI,
+                          S_J_SLIP, STATUS_FAILED, STATUS_OK)
+from solver.foams import foam_wrench
 
 _TOL_REL = 1e-9      # converged when |residual| < _TOL_REL * max(1, |F| L) N.m
 _FAIL_NM = 1e-3      # failed when |residual| > max(_FAIL_NM, _FAIL_REL |F| L) N.m
@@ -42,10 +47,10 @@ def _cage_pose(pose, phi, L, cp):
 @njit(cache=True)
 def _joint_torque(fpar, state, phi, fmag, tau):
     """Regularised Coulomb torque on the cage (N.m); returns the slipped rotations."""
-    cap = fpar[F_MUJ] * fmag * fpar[F_RBALL]
-    k = cap / fpar[F_STICKJ]
-    tx = -k * (phi[0] - state[S_JSLIP])
-    ty = -k * (phi[1] - state[S_JSLIP + 1])
+    cap = fpar[P_J_MU] * fmag * fpar[P_J_RADIUS]
+    k = cap / fpar[P_J_STICK]
+    tx = -k * (phi[0] - state[S_J_SLIP])
+    ty = -k * (phi[1] - state[S_J_SLIP + 1])
     mag = math.sqrt(tx * tx + ty * ty)
     if mag > cap and mag > 0.0:
         tx *= cap / mag
@@ -58,10 +63,15 @@ def _joint_torque(fpar, state, phi, fmag, tau):
 
 
 @njit(cache=True)
-def _residual(fpar, cols, env, state, pose, phi, commit, wf, cp, tau, r):
-    L = fpar[F_PUSHROD]
+def _residual(kind, fpar, state, pose, phi, commit, wf, cp, tau, r):
+    """Moment residual about the joint centre (r, N.m); returns (foam status, slipped
+    rotations); commits the foam and the cage pose when `commit`."""
+    L = fpar[P_J_HEIGHT]
     _cage_pose(pose, phi, L, cp)
-    foam_wrench(fpar, cols, env, state, cp, commit, wf)
+    status = foam_wrench(kind, fpar, state, cp, commit, wf)
+    if commit:
+        for k in range(6):
+            state[S_CAGE + k] = cp[k]
     fmag = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2)
     sx, sy = _joint_torque(fpar, state, phi, fmag, tau)
     bx = cp[0] - pose[0]
@@ -71,25 +81,25 @@ def _residual(fpar, cols, env, state, pose, phi, commit, wf, cp, tau, r):
     r[0] = wf[3] + by * wf[2] - bz * wf[1] + tau[0]
     r[1] = wf[4] + bz * wf[0] - bx * wf[2] + tau[1]
     r[2] = wf[5] + bx * wf[1] - by * wf[0]
-    return sx, sy
+    return status, sx, sy
 
 
 @njit(cache=True)
-def respond_bsj(fpar, cols, env, state, pose, wrench):
+def respond_bsj(kind, fpar, state, pose, wrench):
     """Rig wrench at the ball centre for rig pose `pose`; commits the equilibrium."""
-    phi = np.array([state[S_PHI], state[S_PHI + 1]])
+    phi = np.array([state[S_J_PHI], state[S_J_PHI + 1]])
     wf = np.zeros(6)
     cp = np.zeros(6)
     tau = np.zeros(2)
     r = np.zeros(3)
     r2 = np.zeros(3)
     h = 1e-8
-    L = fpar[F_PUSHROD]
+    L = fpar[P_J_HEIGHT]
     ok = False
     best = np.array([phi[0], phi[1]])
     best_r = math.inf
     for _ in range(_MAXIT):
-        _residual(fpar, cols, env, state, pose, phi, False, wf, cp, tau, r)
+        _residual(kind, fpar, state, pose, phi, False, wf, cp, tau, r)
         scale = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2) * L
         if max(abs(r[0]), abs(r[1])) < best_r:
             best_r = max(abs(r[0]), abs(r[1]))
@@ -103,7 +113,7 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
         J = np.zeros((2, 2))
         for j in range(2):
             phi[j] += h
-            _residual(fpar, cols, env, state, pose, phi, False, wf, cp, tau, r2)
+            _residual(kind, fpar, state, pose, phi, False, wf, cp, tau, r2)
             phi[j] -= h
             J[0, j] = (r2[0] - r[0]) / h
             J[1, j] = (r2[1] - r[1]) / h
@@ -123,11 +133,11 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
         # Newton wandered on the kinks of the friction laws: keep the best iterate
         phi[0] = best[0]
         phi[1] = best[1]
-    sx, sy = _residual(fpar, cols, env, state, pose, phi, True, wf, cp, tau, r)
-    state[S_JSLIP] = sx
-    state[S_JSLIP + 1] = sy
-    state[S_PHI] = phi[0]
-    state[S_PHI + 1] = phi[1]
+    status, sx, sy = _residual(kind, fpar, state, pose, phi, True, wf, cp, tau, r)
+    state[S_J_SLIP] = sx
+    state[S_J_SLIP + 1] = sy
+    state[S_J_PHI] = phi[0]
+    state[S_J_PHI + 1] = phi[1]
     wrench[0] = wf[0]
     wrench[1] = wf[1]
     wrench[2] = wf[2]
@@ -138,4 +148,4 @@ def respond_bsj(fpar, cols, env, state, pose, wrench):
     limit = max(_FAIL_NM, _FAIL_REL * scale)
     if not ok and (abs(r[0]) > limit or abs(r[1]) > limit):
         return STATUS_FAILED
-    return STATUS_OK
+    return status

@@ -1,37 +1,84 @@
-"""Specimens by name: `make("winkler" | "linear", ...)`, the rig's one way to build one.
+"""Specimens by name: `make(name, ...)`, the rig's one way to build one; a registry.
 
-The Winkler bed solves its fixture coupling (FC weld or BSJ friction joint) inside;
-the linear stand-in is a stiffness at the attachment point and has no fixture of its
-own (the same K under either set-up), which is what controller analysis needs.
+A specimen registers its builder with `register(name, builder)`; the builder takes
+`(family, fixture, **options)` and returns a `solver.specimen.Specimen`. Shipped:
+
+- `winkler`: the reduced Winkler bed in the given fixture coupling (FC weld or BSJ);
+- `linear`: a stiffness at the attachment point, always welded (the same K under
+  either set-up), which is what controller analysis needs;
+- `sph`: the SPH foam sandwich and cage behind a tangent proxy (solver/sph/specimen.py),
+  registered when that module is imported (this module imports it last).
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
+from solver.errors import SpecimenError
 from solver.fixtures import FixtureCoupling
-from solver.linear import LinearSpecimen
-from solver.specimen import SpecimenError
-from solver.winkler import build, load_params
+from solver.linear import LinearFoam
+from solver.specimen import Specimen
+from solver.winkler import WinklerParams, build_foam, load_params
 
-SPECIMENS = ("winkler", "linear")
 #: Small compression (m) at which the linear specimen's default stiffness is taken:
 #: every Winkler column in contact, all of them elastic.
 _LINEARISE_AT_M = 5e-6
 
+_BUILDERS: dict[str, Callable[..., Specimen]] = {}
+
+
+def register(name: str, builder: Callable[..., Specimen]) -> None:
+    """Make `make(name, ...)` build a specimen with `builder(family, fixture, **options)`."""
+    _BUILDERS[name] = builder
+
+
+def names() -> tuple[str, ...]:
+    return tuple(_BUILDERS)
+
+
+def winkler(family: str = "CF-Issa", fixture: FixtureCoupling | None = None,
+            params: WinklerParams | None = None, materials=None) -> Specimen:
+    """The Winkler bed of a foam family (or an explicit (20 PCF, 30 PCF) pair) in a fixture."""
+    return Specimen(build_foam(family, params, materials), fixture or FixtureCoupling())
+
 
 def default_linear_stiffness(family: str = "CF-Issa") -> np.ndarray:
     """Elastic 6x6 tangent of the default Winkler specimen under the FC weld (symmetrised)."""
-    w = build(family, FixtureCoupling(kind="fc"))
+    w = winkler(family, FixtureCoupling(kind="fc"))
     w.respond(np.array([0.0, 0.0, -_LINEARISE_AT_M, 0.0, 0.0, 0.0]))
     K = w.tangent()
     return 0.5 * (K + K.T)
 
 
+def _winkler(family, fixture, materials=None, winkler_overrides=None, **options):
+    _no_options("winkler", options)
+    return winkler(family, fixture, load_params(overrides=winkler_overrides), materials)
+
+
+def _linear(family, fixture, materials=None, winkler_overrides=None, **options):
+    _no_options("linear", options)
+    return Specimen(LinearFoam(default_linear_stiffness(family)), FixtureCoupling("fc"))
+
+
+def _no_options(name: str, options: dict) -> None:
+    for k, v in options.items():
+        if v is not None:
+            raise SpecimenError(k, v, f"not set: the {name} specimen takes no such option")
+
+
+register("winkler", _winkler)
+register("linear", _linear)
+
+
 def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = None,
-         materials=None, winkler_overrides: dict | None = None):
-    """A fresh specimen: the reduced Winkler bed (default) or the linear stand-in."""
-    if name not in SPECIMENS:
-        raise SpecimenError("specimen", name, " | ".join(SPECIMENS))
-    if name == "linear":
-        return LinearSpecimen(default_linear_stiffness(family))
-    return build(family, fixture, load_params(overrides=winkler_overrides), materials)
+         materials=None, winkler_overrides: dict | None = None, **options) -> Specimen:
+    """A fresh specimen by registered name (default options of each builder)."""
+    if name not in _BUILDERS:
+        raise SpecimenError("specimen", name, " | ".join(_BUILDERS))
+    return _BUILDERS[name](family, fixture or FixtureCoupling(), materials=materials,
+                           winkler_overrides=winkler_overrides, **options)
+
+
+#: Registered names at import (the CLI's choices).
+SPECIMENS = names()

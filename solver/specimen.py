@@ -1,8 +1,14 @@
-"""The Specimen interface (DESIGN.md) and the compiled-specimen wrapper shared by all models.
+"""The Specimen interface (DESIGN.md): a foam model in a fixture coupling, one compiled kernel.
 
-Axis order of every pose and wrench 6-array in solver/ is the rig's (rig/axes.py is
-the one place that names them): index 0..5 = x (AP), y (ML), z (SI), rx (AA),
-ry (FE), rz (IE). SI units: m and rad for poses, N and N.m for wrenches.
+How to plug a new specimen in: solver/codes.py (its docstring is the guide). In short,
+`Specimen(foam, fixture)` packs the fixture coupling's parameters (FC weld or BSJ
+joint, solver/fixtures.py) and the foam model's own blocks into one parameter vector
+`par` and one state vector, and every call - the Python methods here and the rig's
+compiled tick loop - goes through `solver.dispatch.respond(kind, par, state, pose,
+wrench) -> status`.
+
+Axis order of every pose and wrench 6-array: x (AP), y (ML), z (SI), rx (AA), ry (FE),
+rz (IE); SI units: m and rad for poses, N and N.m for wrenches.
 
 - `pose`: the rig-side attachment point of the fixture relative to its reference
   position (where the cage rests on the foam at zero load). Rotations are small-angle
@@ -10,36 +16,29 @@ ry (FE), rz (IE). SI units: m and rad for poses, N and N.m for wrenches.
 - `wrench`: what the specimen (with its fixture) exerts on the rig at the attachment
   point, in rig axes; compression pushes the rig up, so compressive VL is +Fz.
 
-Each model is one numba kernel `respond(kind, fpar, cols, env, state, pose, wrench)
--> status` (solver/kernel.py) over its own arrays; the rig's compiled tick loop calls
-it every tick and the Python methods below wrap the same kernel. Status codes:
-STATUS_OK, STATUS_RESOLVE (the host should re-solve, e.g. an SPH specimen outside its
-tangent's region), STATUS_FAILED (an inner solve did not converge; the rig aborts).
-Every kernel keeps the committed cage pose (bottom-face centre, relative to its
-zero-load position on the foam surface) in state[0:6], so the rig can record it.
+The rig uses only: `kernel()` (the handle its tick loop passes on), `reset`,
+`respond`, `tangent`, `state`, `resolve` (after the kernel returned STATUS_RESOLVE),
+`weak_side` and `describe`. The committed cage pose (bottom-face centre, relative to
+its zero-load position on the foam surface) is state[S_CAGE:S_CAGE + 6].
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from solver.materials.errors import MaterialError
+from solver.codes import (FOAM_NAMES, NP_HEAD, NS_HEAD, P_FIXTURE, P_FOAM_PAR, P_FOAM_STATE,
+                          P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE, S_J_PHI,
+                          STATUS_FAILED, STATUS_RESOLVE)
+from solver.dispatch import respond as _respond
+from solver.errors import SpecimenError
+from solver.fixtures import FixtureCoupling
+
+__all__ = ["Specimen", "SpecimenError", "SpecimenState", "FoamModel", "KernelHandle"]
 
 #: Axis order of the 6-arrays (same as rig/axes.py).
 AXIS_ORDER = ("x", "y", "z", "rx", "ry", "rz")
-
-#: Specimen kind codes the compiled kernel (solver/kernel.py) dispatches on.
-KIND_LINEAR, KIND_WINKLER_FC, KIND_WINKLER_BSJ = 0, 1, 2
-
-STATUS_OK = 0
-STATUS_RESOLVE = 1
-STATUS_FAILED = 2
-
-
-class SpecimenError(MaterialError):
-    """Bad specimen input (field, value, allowed), a ValueError like MaterialError."""
 
 
 @dataclass
@@ -51,45 +50,81 @@ class SpecimenState:
     fields: dict = field(default_factory=dict)   # named arrays (e.g. column plastic strain)
 
 
-class Specimen(Protocol):
-    def reset(self) -> None: ...
-    def respond(self, pose: np.ndarray) -> np.ndarray: ...
-    def tangent(self) -> np.ndarray: ...
-    def state(self) -> SpecimenState: ...
+class KernelHandle(NamedTuple):
+    """What the compiled tick loop needs: `respond(kind, par, state, pose, wrench)`."""
+
+    kind: int
+    par: np.ndarray
+    state: np.ndarray
 
 
-class CompiledSpecimen:
-    """A specimen held as kernel arrays; Python methods call the compiled kernel.
+class FoamModel(Protocol):
+    """A foam model of the seam (solver/codes.py): the compiled kernel is chosen by `kind`."""
 
-    Subclasses fill `kind`, `fpar`, `cols`, `env` and `initial_state` and describe
-    their state vector in `cage_pose_of` and `fields_of`."""
+    name: str
+    kind: int
+    weak_side: int
 
-    name = "specimen"
+    def parameters(self) -> np.ndarray: ...
+    def initial_state(self) -> np.ndarray: ...
+    def fields_of(self, block: np.ndarray) -> dict: ...
+    def describe(self) -> dict: ...
 
-    def __init__(self, kind: int, fpar: np.ndarray, cols: np.ndarray, env: np.ndarray,
-                 initial_state: np.ndarray):
-        self.kind = int(kind)
-        self.fpar = np.ascontiguousarray(fpar, dtype=np.float64)
-        self.cols = np.ascontiguousarray(cols, dtype=np.float64)
-        self.env = np.ascontiguousarray(env, dtype=np.float64)
-        self._initial = np.array(initial_state, dtype=np.float64)
+
+class Specimen:
+    """A foam model held by a fixture coupling, as packed arrays for the compiled kernel."""
+
+    def __init__(self, foam: FoamModel, fixture: FixtureCoupling | None = None):
+        self.foam = foam
+        self.fixture = fixture or FixtureCoupling()
+        if foam.kind not in range(len(FOAM_NAMES)):
+            raise SpecimenError("foam.kind", foam.kind, f"a code of solver/codes.py: {FOAM_NAMES}")
+        head = np.zeros(NP_HEAD)
+        head[P_FIXTURE] = self.fixture.code
+        head[P_FOAM_PAR] = NP_HEAD
+        head[P_FOAM_STATE] = NS_HEAD
+        head[P_J_HEIGHT] = self.fixture.joint_height_m
+        head[P_J_MU] = self.fixture.joint_friction
+        head[P_J_RADIUS] = self.fixture.ball_radius_m
+        head[P_J_STICK] = self.fixture.stick_angle_rad
+        self.kind = int(foam.kind)
+        self.par = np.ascontiguousarray(np.concatenate([head, foam.parameters()]), dtype=np.float64)
+        self._initial = np.concatenate([np.zeros(NS_HEAD), foam.initial_state()]).astype(np.float64)
         self.arrays = np.array(self._initial)   # the live state vector (kernel-owned)
         self._pose = np.zeros(6)
         self._wrench = np.zeros(6)
+
+    @property
+    def name(self) -> str:
+        return self.foam.name
+
+    def kernel(self) -> KernelHandle:
+        """The arrays the compiled tick loop passes to solver.dispatch.respond (live views)."""
+        return KernelHandle(self.kind, self.par, self.arrays)
+
+    def foam_block(self) -> np.ndarray:
+        """The foam's own state block (a live view)."""
+        return self.arrays[NS_HEAD:]
 
     def reset(self) -> None:
         self.arrays[:] = self._initial
         self._pose[:] = 0.0
         self._wrench[:] = 0.0
+        if hasattr(self.foam, "reset"):
+            self.foam.reset(self.foam_block())
 
     def respond(self, pose) -> np.ndarray:
-        """Wrench (N, N.m) on the rig for `pose` (m, rad); commits the step."""
-        from solver.kernel import respond
+        """Wrench (N, N.m) on the rig for `pose` (m, rad); commits the step (and re-solves
+        a host-solved foam that asked for it)."""
         p = np.ascontiguousarray(pose, dtype=np.float64)
         if p.shape != (6,) or not np.isfinite(p).all():
             raise SpecimenError("pose", pose, "six finite numbers (m, rad)")
         w = np.zeros(6)
-        status = respond(self.kind, self.fpar, self.cols, self.env, self.arrays, p, w)
+        status = _respond(self.kind, self.par, self.arrays, p, w)
+        if status == STATUS_RESOLVE:
+            # a host-solved foam left its trust region: re-solve there, answer again
+            self.resolve()
+            status = _respond(self.kind, self.par, self.arrays, p, w)
         if status == STATUS_FAILED:
             raise SpecimenError("pose", p.tolist(), "a pose the specimen can equilibrate")
         self._pose[:] = p
@@ -97,14 +132,15 @@ class CompiledSpecimen:
         return w.copy()
 
     def resolve(self) -> None:
-        """Re-equilibrate after the kernel returned STATUS_RESOLVE. The linear and
-        Winkler kernels solve every tick and never ask, so there is nothing to do."""
+        """Re-solve a host-solved foam at the committed cage pose (after STATUS_RESOLVE).
+        Foams solved in the kernel every tick (linear, Winkler) never ask."""
+        if hasattr(self.foam, "resolve"):
+            self.foam.resolve(self.foam_block(), self.arrays[S_CAGE:S_CAGE + 6].copy())
 
     def tangent(self, step: float = 1e-7) -> np.ndarray:
         """6x6 stiffness -dW/dpose at the committed state (central differences, no commit).
 
         Step 1e-7 (m or rad) is small against any yield strain of the foam columns."""
-        from solver.kernel import respond
         K = np.zeros((6, 6))
         for j in range(6):
             cols = []
@@ -113,27 +149,24 @@ class CompiledSpecimen:
                 p = self._pose.copy()
                 p[j] += sgn * step
                 w = np.zeros(6)
-                respond(self.kind, self.fpar, self.cols, self.env, st, p, w)
+                _respond(self.kind, self.par, st, p, w)
                 cols.append(w)
             K[:, j] = -(cols[0] - cols[1]) / (2.0 * step)
         return K
 
-    def cage_pose_of(self, arrays: np.ndarray) -> np.ndarray:
-        return self._pose.copy()
-
-    def fields_of(self, arrays: np.ndarray) -> dict:
-        return {}
-
     def state(self) -> SpecimenState:
-        return SpecimenState(cage_pose=self.cage_pose_of(self.arrays), wrench=self._wrench.copy(),
-                             fields=self.fields_of(self.arrays))
+        fields = dict(self.foam.fields_of(self.foam_block()))
+        fields["joint_tilt_rad"] = self.arrays[S_J_PHI:S_J_PHI + 2].copy()
+        return SpecimenState(cage_pose=self.arrays[S_CAGE:S_CAGE + 6].copy(),
+                             wrench=self._wrench.copy(), fields=fields)
 
     @property
     def weak_side(self) -> int:
-        """Sign of x of the weaker foam (rotation towards it is reported positive); a
-        model without a split keeps the default layout's -1."""
-        return -1
+        """Sign of x of the weaker foam (rotation towards it is reported positive)."""
+        return self.foam.weak_side
 
     def describe(self) -> dict:
         """Parameters for run metadata (plain JSON-able values)."""
-        return {"name": self.name}
+        d = dict(self.foam.describe())
+        d.update(self.fixture.describe())
+        return d

@@ -32,9 +32,11 @@ Lateral translation and IE torsion of the cage: regularised Coulomb friction
 passive side pressure of the embedded depth. All parameters: solver/winkler.toml
 (uncalibrated to SPH so far).
 
-Array layouts (kernel side): `fpar` indices F_*, `state` indices S_*, `cols` rows
-(x, y, area, material 0|1) in m, m^2; `env[m, j]` the envelope stress (Pa) at true
-strain j * fpar[F_DEPS].
+Packed layout (solver/codes.py, W_* and WS_*): the foam's parameter block holds the
+scalars, the column rows (x, y, area, material 0|1; m, m^2) and the envelope tables
+(Pa at true strain j * W_DEPS); its state block the slips and per-column unloaded
+strains. The fixture coupling (FC weld or BSJ joint, solver/dispatch.py) is not
+part of the foam.
 """
 from __future__ import annotations
 
@@ -47,49 +49,39 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from solver.codes import (FOAM_WINKLER, NW_COL, NW_HEAD, STATUS_OK, W_DEPS, W_EDGE, W_ENV,
+                          W_H, W_KLAT, W_KP, W_KT, W_M0, W_M1, W_MPCAP, W_MU, W_NCOL, W_NENV,
+                          W_PSIDE, W_REQ, WS_COL, WS_PSLIP, WS_SLIP, W_COLS)
+from solver.errors import SpecimenError
 from solver.materials import foam_pair
 from solver.materials.base import Material
 from solver.materials.errors import read_toml
 from solver.materials.single_element import drive
-from solver.fixtures import FixtureCoupling
-from solver.specimen import KIND_WINKLER_BSJ, KIND_WINKLER_FC, CompiledSpecimen, SpecimenError
 
-# fpar layout
-F_H, F_M0, F_M1, F_KLAT, F_MU, F_PSIDE, F_EDGE, F_KT, F_REQ = 0, 1, 2, 3, 4, 5, 6, 7, 8
-F_KP, F_MPCAP, F_DEPS, F_NENV, F_NCOL = 9, 10, 11, 12, 13
-F_FIXTURE, F_PUSHROD, F_MUJ, F_RBALL, F_STICKJ = 14, 15, 16, 17, 18
-NFPAR = 19
-# state layout
-S_POSE = 0          # committed cage pose (6)
-S_SLIP = 6          # lateral slip x, y and torsion slip (3)
-S_PSLIP = 9         # Pasternak plastic rotation about x, y (2)
-S_PHI = 11          # ball-joint relative rotation of the cage about x, y (2)
-S_JSLIP = 13        # ball-joint slipped rotation (2)
-S_COL = 15          # per column: unloaded strain eps_u (ncol)
-
-FIXTURE_FC, FIXTURE_BSJ = 0, 1
 ENVELOPE_STRAIN = 1.2     # true strain the envelope table spans (beyond: last slope)
 ENVELOPE_STEPS = 240
 
 
 @njit(cache=True)
-def envelope_stress(env, m, deps, n, eps):
-    """Confined loading-envelope stress (Pa) of material m at true strain eps >= 0."""
+def envelope_stress(par, oe, m, deps, n, eps):
+    """Confined loading-envelope stress (Pa) of material m at true strain eps >= 0;
+    the tables start at par[oe], n samples per material."""
     x = eps / deps
     j = int(x)
     if j >= n - 1:
         j = n - 2
     f = x - j
-    return env[m, j] + f * (env[m, j + 1] - env[m, j])
+    k = oe + m * n + j
+    return par[k] + f * (par[k + 1] - par[k])
 
 
 @njit(cache=True)
-def column_stress(eps, eps_u, M, env, m, deps, n):
+def column_stress(eps, eps_u, M, par, oe, m, deps, n):
     """(stress Pa compression positive, new unloaded strain) of one column at strain eps."""
     trial = M * (eps - eps_u)
     if trial <= 0.0:
         return 0.0, eps_u
-    env_s = envelope_stress(env, m, deps, n, eps)
+    env_s = envelope_stress(par, oe, m, deps, n, eps)
     if trial > env_s:
         return env_s, eps - env_s / M
     return trial, eps_u
@@ -105,70 +97,74 @@ def _capped(trial, cap):
 
 
 @njit(cache=True)
-def foam_wrench(fpar, cols, env, state, cp, commit, w):
+def foam_winkler(par, po, state, so, cp, commit, w):
     """Wrench (N, N.m) of the foam on the cage at its bottom-face centre, for cage pose cp.
 
-    Commits column crushing, Pasternak and friction slip into `state` when `commit`."""
-    H = fpar[F_H]
-    deps = fpar[F_DEPS]
-    n = int(fpar[F_NENV])
+    The foam's blocks start at par[po] and state[so] (solver/codes.py, W_*, WS_*).
+    Commits column crushing, Pasternak and friction slip when `commit`."""
+    H = par[po + W_H]
+    deps = par[po + W_DEPS]
+    n = int(par[po + W_NENV])
+    oc = po + int(par[po + W_COLS])
+    oe = po + int(par[po + W_ENV])
     s = -cp[2]
     fz = 0.0
     mx = 0.0
     my = 0.0
-    for i in range(int(fpar[F_NCOL])):
-        x = cols[i, 0]
-        y = cols[i, 1]
-        m = int(cols[i, 3])
+    for i in range(int(par[po + W_NCOL])):
+        r = oc + NW_COL * i
+        x = par[r]
+        y = par[r + 1]
+        m = int(par[r + 3])
         d = s + x * cp[4] - y * cp[3]
         if d > 0.0:
             eps = math.log(H / (H - min(d, 0.99 * H)))
         else:
             eps = d / H
-        sig, eu = column_stress(eps, state[S_COL + i], fpar[F_M0 + m], env, m, deps, n)
+        sig, eu = column_stress(eps, state[so + WS_COL + i], par[po + W_M0 + m], par, oe, m,
+                                deps, n)
         if commit:
-            state[S_COL + i] = eu
-        f = sig * cols[i, 2]
+            state[so + WS_COL + i] = eu
+        f = sig * par[r + 2]
         fz += f
         mx += y * f
         my -= x * f
     # Pasternak edge line loads: elastic-perfectly plastic rotational resistance
-    kp = fpar[F_KP]
-    mcap = fpar[F_MPCAP] * max(fz, 0.0)
+    kp = par[po + W_KP]
+    mcap = par[po + W_MPCAP] * max(fz, 0.0)
     for a in range(2):
         rot = cp[3 + a]
-        t = _capped(-kp * (rot - state[S_PSLIP + a]), mcap)
+        t = _capped(-kp * (rot - state[so + WS_PSLIP + a]), mcap)
         if commit:
-            state[S_PSLIP + a] = rot + t / kp
+            state[so + WS_PSLIP + a] = rot + t / kp
         if a == 0:
             mx += t
         else:
             my += t
     # lateral friction + passive side pressure of the embedded depth
     fn = max(fz, 0.0)
-    klat = fpar[F_KLAT]
-    tx = -klat * (cp[0] - state[S_SLIP])
-    ty = -klat * (cp[1] - state[S_SLIP + 1])
-    cap = fpar[F_MU] * fn + fpar[F_PSIDE] * max(s, 0.0) * fpar[F_EDGE]
+    klat = par[po + W_KLAT]
+    tx = -klat * (cp[0] - state[so + WS_SLIP])
+    ty = -klat * (cp[1] - state[so + WS_SLIP + 1])
+    cap = par[po + W_MU] * fn + par[po + W_PSIDE] * max(s, 0.0) * par[po + W_EDGE]
     mag = math.sqrt(tx * tx + ty * ty)
     if mag > cap:
         sc = cap / mag
         tx *= sc
         ty *= sc
-    kt = fpar[F_KT]
-    tz = _capped(-kt * (cp[5] - state[S_SLIP + 2]), fpar[F_MU] * fn * fpar[F_REQ])
+    kt = par[po + W_KT]
+    tz = _capped(-kt * (cp[5] - state[so + WS_SLIP + 2]), par[po + W_MU] * fn * par[po + W_REQ])
     if commit:
-        state[S_SLIP] = cp[0] + tx / klat
-        state[S_SLIP + 1] = cp[1] + ty / klat
-        state[S_SLIP + 2] = cp[5] + tz / kt
-        for k in range(6):
-            state[S_POSE + k] = cp[k]
+        state[so + WS_SLIP] = cp[0] + tx / klat
+        state[so + WS_SLIP + 1] = cp[1] + ty / klat
+        state[so + WS_SLIP + 2] = cp[5] + tz / kt
     w[0] = tx
     w[1] = ty
     w[2] = fz
     w[3] = mx
     w[4] = my
     w[5] = tz
+    return STATUS_OK
 
 
 # ---------------------------------------------------------------- parameters (host)
@@ -319,56 +315,57 @@ def _edge_strip(c: float, d: float, b: float, i: int, n: int) -> tuple[float, fl
     return c, d
 
 
-class WinklerSpecimen(CompiledSpecimen):
-    """The reduced two-density foam specimen with its FC or BSJ fixture coupling."""
+class WinklerFoam:
+    """The reduced two-density foam bed (a foam model of the seam, solver/codes.py);
+    its fixture coupling is added by `solver.specimen.Specimen`."""
 
     name = "winkler"
+    kind = FOAM_WINKLER
 
     def __init__(self, weak: Material, strong: Material, params: WinklerParams,
-                 fixture: FixtureCoupling, family: str = ""):
-        self.params, self.fixture, self.family = params, fixture, family
+                 family: str = ""):
+        self.params, self.family = params, family
         self.materials = (weak, strong)
-        cols = column_layout(params)
+        self.cols = column_layout(params)
         envs = [confined_envelope(m) for m in (weak, strong)]
-        env = np.vstack([e[0] for e in envs])
-        fpar = self._fpar(weak, strong, params, fixture, cols, envs[0][1], env.shape[1])
-        state = np.zeros(S_COL + cols.shape[0])
-        kind = KIND_WINKLER_BSJ if fixture.kind == "bsj" else KIND_WINKLER_FC
-        super().__init__(kind, fpar, cols, env, state)
+        self.env = np.vstack([e[0] for e in envs])
+        self._par = self._pack(weak, strong, params, self.cols, envs[0][1], self.env)
 
     @staticmethod
-    def _fpar(weak, strong, p, fx, cols, deps, nenv) -> np.ndarray:
-        f = np.zeros(NFPAR)
-        f[F_H] = p.foam_depth_m
-        f[F_M0], f[F_M1] = weak.p_wave_modulus_pa, strong.p_wave_modulus_pa
+    def _pack(weak, strong, p, cols, deps, env) -> np.ndarray:
+        f = np.zeros(NW_HEAD)
+        f[W_H] = p.foam_depth_m
+        f[W_M0], f[W_M1] = weak.p_wave_modulus_pa, strong.p_wave_modulus_pa
         area = p.cage_across_m * p.cage_along_m
         g_mean = 0.5 * (weak.shear_modulus_pa + strong.shear_modulus_pa)
         y_mean = 0.5 * (confined_yield_pa(weak) + confined_yield_pa(strong))
-        f[F_KLAT] = g_mean * area / p.shear_depth_m
-        f[F_MU] = p.friction
-        f[F_PSIDE] = p.side_pressure_ratio * y_mean
-        f[F_EDGE] = max(p.cage_across_m, p.cage_along_m)
+        f[W_KLAT] = g_mean * area / p.shear_depth_m
+        f[W_MU] = p.friction
+        f[W_PSIDE] = p.side_pressure_ratio * y_mean
+        f[W_EDGE] = max(p.cage_across_m, p.cage_along_m)
         # torsion: polar moment of the footprint over the shear depth; friction radius
         # of a uniformly pressed rectangle ~ sqrt(a^2 + b^2) / 3
         polar = area * (p.cage_across_m ** 2 + p.cage_along_m ** 2) / 12.0
-        f[F_KT] = g_mean * polar / p.shear_depth_m
-        f[F_REQ] = math.hypot(p.cage_across_m, p.cage_along_m) / 3.0
-        f[F_KP] = max(g_mean * p.pasternak_depth_m * area, 1e-9)
+        f[W_KT] = g_mean * polar / p.shear_depth_m
+        f[W_REQ] = math.hypot(p.cage_across_m, p.cage_along_m) / 3.0
+        f[W_KP] = max(g_mean * p.pasternak_depth_m * area, 1e-9)
         # edge shear strength = ratio x the mean pressure under the cage (friction-like,
         # pressure dependent): the moment cap per newton of axial load
-        f[F_MPCAP] = p.pasternak_shear_yield_ratio * p.pasternak_depth_m
-        f[F_DEPS], f[F_NENV], f[F_NCOL] = deps, nenv, cols.shape[0]
-        f[F_FIXTURE], f[F_PUSHROD] = fx.code, fx.pushrod_length_m
-        f[F_MUJ], f[F_RBALL], f[F_STICKJ] = fx.joint_friction, fx.ball_radius_m, fx.stick_angle_rad
-        return f
+        f[W_MPCAP] = p.pasternak_shear_yield_ratio * p.pasternak_depth_m
+        f[W_DEPS], f[W_NENV], f[W_NCOL] = deps, env.shape[1], cols.shape[0]
+        f[W_COLS] = NW_HEAD
+        f[W_ENV] = NW_HEAD + NW_COL * cols.shape[0]
+        return np.concatenate([f, cols.ravel(), env.ravel()])
 
-    def cage_pose_of(self, arrays: np.ndarray) -> np.ndarray:
-        return arrays[S_POSE:S_POSE + 6].copy()
+    def parameters(self) -> np.ndarray:
+        return self._par
 
-    def fields_of(self, arrays: np.ndarray) -> dict:
-        return {"column_unloaded_strain": arrays[S_COL:].copy(),
-                "column_xy_m": self.cols[:, :2].copy(),
-                "joint_tilt_rad": arrays[S_PHI:S_PHI + 2].copy()}
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(WS_COL + self.cols.shape[0])
+
+    def fields_of(self, block: np.ndarray) -> dict:
+        return {"column_unloaded_strain": block[WS_COL:].copy(),
+                "column_xy_m": self.cols[:, :2].copy()}
 
     @property
     def weak_side(self) -> int:
@@ -378,18 +375,14 @@ class WinklerSpecimen(CompiledSpecimen):
     def describe(self) -> dict:
         p = self.params
         d = {"name": self.name, "material_family": self.family,
-             "weak_material": self.materials[0].name, "strong_material": self.materials[1].name,
-             "fixture": self.fixture.kind, "pushrod_length_m": self.fixture.pushrod_length_m,
-             "joint_friction": self.fixture.joint_friction,
-             "ball_radius_m": self.fixture.ball_radius_m}
+             "weak_material": self.materials[0].name, "strong_material": self.materials[1].name}
         d.update({k: getattr(p, k) for k in p.__dataclass_fields__})
         return d
 
 
-def build(family: str = "CF-Issa", fixture: FixtureCoupling | None = None,
-          params: WinklerParams | None = None,
-          materials: tuple[Material, Material] | None = None) -> WinklerSpecimen:
-    """A Winkler specimen of a foam family (or an explicit (20 PCF, 30 PCF) pair)."""
+def build_foam(family: str = "CF-Issa", params: WinklerParams | None = None,
+               materials: tuple[Material, Material] | None = None) -> WinklerFoam:
+    """The Winkler foam bed of a foam family (or an explicit (20 PCF, 30 PCF) pair)."""
     weak, strong = materials if materials is not None else foam_pair(family)
-    return WinklerSpecimen(weak, strong, params or load_params(), fixture or FixtureCoupling(),
-                           family if materials is None else f"{weak.name}/{strong.name}")
+    return WinklerFoam(weak, strong, params or load_params(),
+                       family if materials is None else f"{weak.name}/{strong.name}")

@@ -2,12 +2,13 @@
 import numpy as np
 import pytest
 
+from solver.codes import S_J_PHI as S_PHI
+from solver.factory import winkler as build
 from solver.fixtures import FixtureCoupling
-from solver.winkler import S_PHI, build
 
 
 def loaded_bsj(mu, depth_m=1.2e-3, length=0.127):
-    sp = build("CF-Issa", FixtureCoupling("bsj", pushrod_length_m=length, joint_friction=mu))
+    sp = build("CF-Issa", FixtureCoupling("bsj", joint_height_m=length, joint_friction=mu))
     p = np.zeros(6)
     for z in np.linspace(0.0, -depth_m, 25)[1:]:
         p[2] = z

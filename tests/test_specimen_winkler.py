@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from solver.fixtures import FixtureCoupling
-from solver.linear import LinearSpecimen
+from solver.factory import winkler as build
+from solver.linear import LinearFoam
 from solver.materials import foam_pair
 from solver.materials.single_element import drive
-from solver.specimen import SpecimenError
-from solver.winkler import build, load_params
+from solver.specimen import Specimen, SpecimenError
+from solver.winkler import load_params
 
 H = 0.0224
 
@@ -30,8 +31,8 @@ def test_elastic_axial_stiffness_is_sum_of_confined_columns():
     sp = fc()
     sp.respond(pose(-2e-6))
     weak, strong = foam_pair("CF-Issa")
-    area = sp.cols[:, 2]
-    M = np.where(sp.cols[:, 3] == 0, weak.p_wave_modulus_pa, strong.p_wave_modulus_pa)
+    area = sp.foam.cols[:, 2]
+    M = np.where(sp.foam.cols[:, 3] == 0, weak.p_wave_modulus_pa, strong.p_wave_modulus_pa)
     assert sp.tangent()[2, 2] == pytest.approx(np.sum(M * area) / H, rel=2e-3)
 
 
@@ -45,8 +46,8 @@ def test_crushed_force_follows_library_confined_curves():
     eps = math.log(H / (H - d))
     sig = [np.interp(eps, r.strain, r.stress_pa)
            for r in (drive(m, "confined", 0.3, 600) for m in foam_pair("CF-Issa"))]
-    area = sp.cols[:, 2]
-    expect = sum(area[sp.cols[:, 3] == k].sum() * sig[k] for k in (0, 1))
+    area = sp.foam.cols[:, 2]
+    expect = sum(area[sp.foam.cols[:, 3] == k].sum() * sig[k] for k in (0, 1))
     assert w[2] == pytest.approx(expect, rel=5e-3)
     assert sig[0] < sig[1]       # 20 PCF weaker than 30 PCF at the same strain
 
@@ -56,9 +57,9 @@ def test_crushing_is_path_dependent_and_reloads_elastically():
     for z in np.linspace(0, -3e-3, 31)[1:]:
         f_loaded = sp.respond(pose(z))[2]
     weak, strong = foam_pair("CF-Issa")
-    M = np.where(sp.cols[:, 3] == 0, weak.p_wave_modulus_pa, strong.p_wave_modulus_pa)
+    M = np.where(sp.foam.cols[:, 3] == 0, weak.p_wave_modulus_pa, strong.p_wave_modulus_pa)
     # unloading follows the confined modulus on the true strain ln(H / (H - d))
-    k_el = np.sum(M * sp.cols[:, 2]) / (H - 3e-3)
+    k_el = np.sum(M * sp.foam.cols[:, 2]) / (H - 3e-3)
     f_back = sp.respond(pose(-2.99e-3))[2]
     assert (f_loaded - f_back) / 1e-5 == pytest.approx(k_el, rel=0.01)
     assert sp.respond(pose(-2e-3))[2] == 0.0          # crushed foam stays crushed: lift-off
@@ -104,9 +105,9 @@ def test_bad_winkler_parameters_are_named():
 def test_linear_specimen_is_minus_k_times_pose():
     K = np.diag([1e6, 2e6, 3e6, 10.0, 20.0, 30.0])
     K[2, 4] = K[4, 2] = 100.0
-    sp = LinearSpecimen(K)
+    sp = Specimen(LinearFoam(K))
     p = np.array([1e-4, 0.0, -2e-4, 0.0, 0.01, 0.0])
     assert sp.respond(p) == pytest.approx(-K @ p)
     assert sp.tangent() == pytest.approx(K, rel=1e-6)
     with pytest.raises(SpecimenError, match="stiffness"):
-        LinearSpecimen(np.triu(K) + np.eye(6))
+        LinearFoam(np.triu(K) + np.eye(6))
