@@ -5,6 +5,11 @@ pre_calibrated.toml for the keys and their units). In arrays the gains are
 `table[mode, axis, G_*]` with mode 0 = displacement, 1 = force and the rig's axis
 order AP, ML, SI, AA, FE, IE (rig/axes.py names them; this module only needs the
 order). Errors name the field, the value and the allowed range (GainError).
+
+A user file may set only some axes (or leave out a whole mode): `load(path)` takes
+every axis the file leaves out from the shipped set. An axis the file does set is read
+as before (its required gains given, the optional ones at their documented defaults),
+so a complete file reads exactly as it always did.
 """
 from __future__ import annotations
 
@@ -79,26 +84,32 @@ def _check(where: str, key: str, value) -> float:
     return v
 
 
-def from_dict(data: dict, name: str = "", source: str = "") -> GainSet:
-    """Validate {name, force: {axis: {...}}, displacement: {...}} into a GainSet."""
+def from_dict(data: dict, name: str = "", source: str = "", base: GainSet | None = None) -> GainSet:
+    """Validate {name, force: {axis: {...}}, displacement: {...}} into a GainSet.
+
+    With `base`, a mode or axis the data leave out is taken from `base`; without it
+    every mode and axis must be given. A given axis needs its required gains."""
     unknown = sorted(set(data) - {"name", *MODE_ORDER})
     if unknown:
         raise GainError("section", unknown[0], "name | " + " | ".join(MODE_ORDER))
     t = np.zeros((2, 6, NGAIN))
     for m, mode in enumerate(MODE_ORDER):
-        sec = data.get(mode)
+        sec = data.get(mode, {} if base is not None else None)
         if not isinstance(sec, dict):
             raise GainError(mode, sec, "a table with one sub-table per axis")
         bad = sorted(set(sec) - set(AXIS_ORDER))
         if bad:
             raise GainError(f"{mode}.axis", bad[0], " | ".join(AXIS_ORDER))
         for a, ax in enumerate(AXIS_ORDER):
-            g = sec.get(ax)
+            g = sec.get(ax, {} if base is not None else None)
             if not isinstance(g, dict):
                 raise GainError(f"{mode}.{ax}", g, "a table of gains")
             extra = sorted(set(g) - set(_FIELDS))
             if extra:
                 raise GainError(f"{mode}.{ax}.{extra[0]}", g[extra[0]], " | ".join(_FIELDS))
+            if base is not None and ax not in sec:
+                t[m, a] = base.table[m, a]
+                continue
             defaults = dict(_DEFAULTS, ff=1.0 if mode == "displacement" else 0.0)
             for key, idx in _FIELDS.items():
                 if key not in g and key in _REQUIRED:
@@ -115,4 +126,4 @@ def load(path: str | Path | None = None) -> GainSet:
         text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
         return from_dict(tomllib.loads(text), SHIPPED, "shipped")
     p = Path(path)
-    return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p))
+    return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p), base=load(None))

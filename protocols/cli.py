@@ -10,16 +10,31 @@ import argparse
 import importlib
 import sys
 
+from protocols.outcomes import EXIT_CODES_HELP
+
 COMMAND_MODULES = (
     "protocols.cli_material",
     "protocols.cli_run",
     "protocols.cli_sph",
+    "protocols.cli_gains",
+    "protocols.cli_export",
 )
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("vivo-bench")
+    except PackageNotFoundError:
+        return "(source tree)"
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vivo-bench",
-                                     description="Virtual six-axis bench for cage subsidence tests")
+                                     description="Virtual six-axis bench for cage subsidence tests",
+                                     epilog=EXIT_CODES_HELP,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"vivo-bench {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)

@@ -1,16 +1,27 @@
 """`vivo-bench run fc|bsj ...` and `vivo-bench compare ...`: run the SOP and print its summary.
 
-The CLI only parses, calls protocols.sop (which drives the rig command API) and
-prints. Exit status: 0 when the plan completed or an event monitor stopped it (the
-event is in the summary), 3 when the run aborted (e.g. unstable gains).
+The CLI only parses, validates (every option and every output before any work),
+calls protocols.sop (which drives the rig command API) and prints. `add_run_options`
+builds the options, `check_run_args` validates them into a `RunRequest`; the exit
+status is protocols.outcomes.exit_code of the runs' outcomes (0 completed, 3 stopped
+by an event monitor such as the VL hard stop, 4 aborted).
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
 
+from protocols.material_options import add_material_options, foam_choice_from_args
+from protocols.outcomes import EXIT_CODES_HELP, exit_code
+from protocols.outputs import OutputError, check_file, check_folder, prepare, prepare_folder
+from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 from solver.factory import SPECIMENS
-from solver.materials import FOAM_FAMILIES
+
+SETUPS = ("fc", "bsj")
 
 ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
         ("axial_subsidence_mm", "axial subsidence (mm)", "{:.3f}"),
@@ -26,62 +37,199 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
         ("wall_s", "wall time (s)", "{:.3f}"),
         ("realtime_factor", "real-time factor (x)", "{:.0f}"))
 
+#: Python argument / plan field -> the CLI flag that sets it (error messages name the flag).
+FLAGS = {"peak_n": "--peak-n", "preload_n": "--preload-n", "cycle_hz": "--cycle-hz",
+         "stop_mm": "--stop-mm", "sample_id": "--sample-id", "tick_s": "--tick-ms",
+         "speedup": "--speedup", "gains": "--gains", "out": "--out"}
 
-def _common(p) -> None:
-    p.add_argument("--specimen", default="winkler", choices=SPECIMENS)
-    p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
+RUN_EXAMPLES = """examples:
+  vivo-bench run fc                                  # the FC SOP, default specimen
+  vivo-bench run bsj --speedup 100 --out runs/bsj.h5 --plot runs/bsj.png
+  vivo-bench run fc --weak-material my-foam.toml     # a fitted 20 PCF half
+  vivo-bench run fc --stop-mm 5                      # hard stop at 5 mm (exit 3 if it fires)
+"""
+COMPARE_EXAMPLES = """examples:
+  vivo-bench compare                                 # FC and BSJ side by side
+  vivo-bench compare --speedup 100 --out runs/A      # runs/A/fc.h5 and runs/A/bsj.h5
+"""
+
+
+def _lower(s: str) -> str:
+    return s.lower()
+
+
+def add_run_options(p, *, compare: bool) -> None:
+    """The options `run` and `compare` share (defaults and units in every help)."""
+    p.add_argument("--specimen", default="winkler", type=_lower, choices=SPECIMENS,
+                   help="specimen model (default: winkler, the reduced foam bed)")
+    add_material_options(p)
     p.add_argument("--gains", default=None, metavar="FILE.toml",
-                   help="gain set (default: the shipped pre-calibrated servo response)")
-    p.add_argument("--speedup", type=float, default=1.0, help="waveform speed-up (default 1)")
-    p.add_argument("--tick-ms", type=float, default=None, help="control tick in ms (default 1)")
-    p.add_argument("--preload-n", type=float, default=10.0, help="VL pre-load in N (SOP: 10)")
-    p.add_argument("--peak-n", type=float, default=4000.0, help="ramp peak in N (SOP: 4000)")
+                   help="gain set; axes it leaves out keep the shipped gains "
+                        "(default: the shipped pre-calibrated servo response)")
+    p.add_argument("--speedup", type=float, default=1.0,
+                   help="waveform time compression, 0.01-1000 (default: 1, real time)")
+    p.add_argument("--tick-ms", type=float, default=None,
+                   help="control tick in ms (default: 1 ms from rig/rig.toml)")
+    p.add_argument("--preload-n", type=float, default=10.0, help="VL pre-load in N (default: 10)")
+    p.add_argument("--peak-n", type=float, default=4000.0, help="ramp peak in N (default: 4000)")
+    p.add_argument("--stop-mm", type=float, default=9.0,
+                   help="VL hard-stop travel in mm: beyond it the rig unloads and returns "
+                        "(default: 9)")
+    p.add_argument("--cycle-hz", type=float, default=SOP_CYCLE_FREQUENCY_HZ,
+                   help=f"ramp rate as one cycle's frequency in Hz: the ramp lasts 1/f s "
+                        f"(default: {SOP_CYCLE_FREQUENCY_HZ:g})")
     p.add_argument("--astm-pushrod", action="store_true",
-                   help="BSJ pushrod 38 cm (ASTM F2267) instead of the study's 12.7 cm")
-    p.add_argument("--sample-id", default=None, help="SB-<MMDD>-<NN>-<A|B> (default: today, 01, A)")
-    p.add_argument("--coordinates", default=None, choices=("cartesian", "grood_suntay"),
-                   help="coordinate setting for reporting the cage angles (BSJ: Cartesian)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+                   help="BSJ only: 38 cm pushrod (ASTM F2267) instead of the study's 12.7 cm "
+                        "(default: 12.7 cm)" + ("; applies to the BSJ run" if compare else ""))
+    p.add_argument("--sample-id", default=None,
+                   help="SB-<MMDD>-<NN>-<A|B> (default: today, 01, A)")
+    p.add_argument("--coordinates", default=None, type=_lower, choices=("cartesian", "grood_suntay"),
+                   help="setting in which the cage angles at the peak are reported "
+                        "(cage_angles_deg; default: the rig's, cartesian). FC only: the BSJ "
+                        "SOP reports in Cartesian. Control and record stay Cartesian.")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing output files (default: refuse)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run the FC or BSJ standard operating procedure")
-    p.add_argument("setup", choices=("fc", "bsj"))
-    _common(p)
-    p.add_argument("--out", default=None, metavar="FILE.h5", help="record the run to HDF5")
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = sub.add_parser("run", help="run the FC or BSJ standard operating procedure",
+                       epilog=RUN_EXAMPLES + "\n" + EXIT_CODES_HELP, formatter_class=fmt)
+    p.add_argument("setup", type=_lower, choices=SETUPS, help="fc | bsj (case-insensitive)")
+    add_run_options(p, compare=False)
+    p.add_argument("--out", default=None, metavar="FILE.h5",
+                   help="record the run to HDF5 (default: no file)")
+    p.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="figure: subsidence and rotation vs force, off-axis loads vs time")
     p.set_defaults(func=_run)
-    q = sub.add_parser("compare", help="run FC and BSJ on the same specimen, side by side")
-    _common(q)
-    q.add_argument("--out", default=None, metavar="PREFIX",
-                   help="record both runs to PREFIX-fc.h5 and PREFIX-bsj.h5")
+    q = sub.add_parser("compare", help="run FC and BSJ on the same specimen, side by side",
+                       epilog=COMPARE_EXAMPLES + "\n" + EXIT_CODES_HELP, formatter_class=fmt)
+    add_run_options(q, compare=True)
+    q.add_argument("--out", default=None, metavar="DIR",
+                   help="folder for the records, DIR/fc.h5 and DIR/bsj.h5 (created if "
+                        "missing; default: no files)")
     q.set_defaults(func=_compare)
 
 
-def _kwargs(args) -> dict:
-    return {"specimen": args.specimen, "material": args.material, "gains": args.gains,
-            "speedup": args.speedup, "overwrite": args.overwrite,
-            "tick_s": None if args.tick_ms is None else args.tick_ms * 1e-3,
-            "preload_n": args.preload_n, "peak_n": args.peak_n, "sample": args.sample_id,
-            "rig_options": {"astm_pushrod": args.astm_pushrod}, "coordinates": args.coordinates}
+@dataclass
+class RunRequest:
+    """Validated run options: run_sop keyword arguments per setup, output paths, notes."""
+    kwargs: dict
+    outs: dict = field(default_factory=dict)       # setup -> Path or None
+    plot: object = None
+    notes: list = field(default_factory=list)
 
 
-def _status(summaries) -> int:
-    return 3 if any(s["exit_status"] == "aborted" for s in summaries) else 0
+def _flag_error(exc, args):
+    """Re-raise a library input error under the CLI flag (and CLI value) that caused it."""
+    from controllers.errors import ConfigError
+    flag = FLAGS.get(getattr(exc, "field", None))
+    if flag is None:
+        return exc
+    value = {"--tick-ms": args.tick_ms}.get(flag, exc.value)
+    return ConfigError(flag, value, exc.allowed)
+
+
+def check_run_args(args, setups) -> RunRequest:
+    """Every option and output of `run` / `compare`, checked before any work."""
+    from controllers import gains as gainsets
+    from controllers.errors import ConfigError
+    from protocols.plans import check_parameters, sample_id
+    notes = []
+    choice = foam_choice_from_args(args)
+    rig_options = {}
+    if choice.materials is not None:
+        if args.specimen != "winkler":
+            raise ConfigError("--weak-material/--strong-material/--material FILE", choice.label,
+                              "--specimen winkler (the linear stand-in has the shipped "
+                              "family's stiffness, no foam halves)")
+        rig_options["materials"] = choice.materials
+    if args.astm_pushrod:
+        if "bsj" not in setups:
+            raise ConfigError("--astm-pushrod", True, "run bsj or compare (the FC set-up has "
+                              "no pushrod)")
+        if "fc" in setups:
+            notes.append("--astm-pushrod: applies to the BSJ run (the FC set-up has no pushrod)")
+        rig_options["astm_pushrod"] = True
+    if args.coordinates == "grood_suntay":
+        if setups == ("bsj",):
+            raise ConfigError("--coordinates", "grood_suntay", "cartesian for bsj (the BSJ SOP "
+                              "reports the cage angles in Cartesian)")
+        notes.append("--coordinates grood_suntay: the FC summary's cage_angles_deg are "
+                     "Grood-Suntay" + ("; the BSJ SOP reports Cartesian" if "bsj" in setups
+                                       else "") + "; control and the record stay Cartesian")
+    sid = args.sample_id or sample_id()
+    tick_s = None if args.tick_ms is None else args.tick_ms * 1e-3
+    try:
+        for setup in setups:
+            check_parameters(setup, args.peak_n, args.preload_n, args.cycle_hz, args.stop_mm, sid)
+        gains = gainsets.load(args.gains)
+        from rig.clock import Clock
+        from rig.config import load_config
+        Clock(load_config().tick_s if tick_s is None else tick_s, args.speedup)
+    except ConfigError as exc:
+        raise _flag_error(exc, args) from None
+    kwargs = {"specimen": args.specimen,
+              "material": choice.label if choice.materials is not None else choice.family,
+              "gains": gains, "speedup": args.speedup, "overwrite": args.overwrite,
+              "tick_s": tick_s, "preload_n": args.preload_n, "peak_n": args.peak_n,
+              "stop_mm": args.stop_mm, "cycle_hz": args.cycle_hz, "sample": sid,
+              "rig_options": rig_options, "coordinates": args.coordinates}
+    outs = dict.fromkeys(setups)
+    if args.out is not None and len(setups) > 1:
+        if Path(args.out).suffix.lower() in (".h5", ".hdf5"):
+            raise OutputError("--out", args.out, "a folder (compare writes DIR/fc.h5 and "
+                              "DIR/bsj.h5)")
+        d = check_folder("--out", args.out, [f"{s}.h5" for s in setups], args.overwrite)
+        outs = {s: d / f"{s}.h5" for s in setups}
+    elif args.out is not None:
+        outs = {setups[0]: check_file("--out", args.out, args.overwrite,
+                                      suffixes=(".h5", ".hdf5"))}
+    plot = getattr(args, "plot", None)
+    if plot is not None:
+        plot = check_file("--plot", plot, args.overwrite, suffixes=(".png", ".pdf", ".svg"))
+    return RunRequest(kwargs, outs, plot, notes)
+
+
+def _execute(args, setups) -> tuple[dict, int]:
+    from controllers.errors import ConfigError
+    from protocols.analysis import Collector
+    from protocols.sop import run_sop
+    req = check_run_args(args, setups)
+    for note in req.notes:
+        print(f"vivo-bench: note: {note}", file=sys.stderr)
+    if len(setups) > 1 and args.out is not None:
+        prepare_folder(args.out)
+    for path in [*req.outs.values(), req.plot]:
+        if path is not None:
+            prepare(path)
+    res, cols = {}, {}
+    for setup in setups:
+        cols[setup] = Collector()
+        try:
+            res[setup] = run_sop(setup, out=req.outs[setup], subscribers=(cols[setup],),
+                                 **req.kwargs)
+        except ConfigError as exc:
+            raise _flag_error(exc, args) from None
+    if req.plot is not None:
+        from protocols.run_plots import plot_run
+        plot_run(cols[setups[0]], res[setups[0]], req.plot)
+        res[setups[0]]["plot"] = str(req.plot)
+    return res, exit_code([s["exit_status"] for s in res.values()])
 
 
 def _run(args) -> int:
-    from protocols.sop import run_sop
-    s = run_sop(args.setup, out=args.out, **_kwargs(args))
-    print(json.dumps(s) if args.json else table({args.setup: s}))
-    return _status([s])
+    res, code = _execute(args, (args.setup,))
+    s = res[args.setup]
+    print(json.dumps(s) if args.json else table(res))
+    return code
 
 
 def _compare(args) -> int:
-    from protocols.sop import compare
-    res = compare(out=args.out, **_kwargs(args))
+    res, code = _execute(args, SETUPS)
     print(json.dumps(res) if args.json else table(res))
-    return _status(res.values())
+    return code
 
 
 def _get(d: dict, dotted: str):
@@ -104,7 +252,15 @@ def table(summaries: dict[str, dict]) -> str:
             cells.append(fmt.format(v) if not (isinstance(v, float) and math.isnan(v)) else "-")
         lines.append(f"{label:42s}" + "".join(f"{c:>14s}" for c in cells))
     for n in names:
+        ang = summaries[n].get("cage_angles_deg")
+        if ang:
+            lines.append(f"{n.upper()} cage angles at peak ({summaries[n]['coordinates']}, deg): "
+                         + ", ".join(f"{k} {v:.3f}" for k, v in ang.items()))
+    for n in names:
         for e in summaries[n]["events"]:
             lines.append(f"{n.upper()} event: {e['name']} ({e['action']}) in {e['step']} "
                          f"at {e['rig_time_s']:.2f} s")
+    for n in names:
+        if summaries[n].get("out"):
+            lines.append(f"{n.upper()} record: {summaries[n]['out']}")
     return "\n".join(lines)

@@ -27,10 +27,10 @@ class OutputError(RigError):
 def check_file(flag: str, path, overwrite: bool = False, *, suffixes=None) -> Path:
     """Validate an output file path for `flag`; returns it as a Path (not created)."""
     p = Path(path)
-    if suffixes and p.suffix.lower() not in suffixes:
-        raise OutputError(flag, str(p), "a file name ending in " + " | ".join(suffixes))
     if p.is_dir():
         raise OutputError(flag, str(p), "a file path (this is a folder)")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise OutputError(flag, str(p), "a file name ending in " + " | ".join(suffixes))
     if p.exists() and not overwrite:
         raise OutputError(flag, str(p), "a path that does not exist yet (or add --overwrite)")
     if p.parent.exists() and not p.parent.is_dir():

@@ -1,15 +1,20 @@
-"""HDF5 recording (h5py): one file per run, flushed as it goes.
+"""HDF5 recording (h5py): one file per run, flushed as it goes, describing itself.
 
-Layout:
-- root attributes: `metadata` (JSON of the start document: plan, setup, specimen,
-  material, gains, versions, config, sample ID) and the main fields as plain
-  attributes, all written before the run starts;
+Layout (every name and unit readable with h5dump / HDFView, no JSON to parse):
+- root attributes: `layout` (this layout's name), uid, plan, setup, specimen,
+  material, sample_id; group `/metadata`: the whole start document (plan, set-up,
+  specimen, material, gains, versions, rig config) as attributes, one sub-group per
+  nested table (`/metadata/gains/force/SI` has kp, ki, ...);
 - `raw` (n, 25) float32 at the control tick and `recorded` (m, 25) float64 after the
-  50 Hz low-pass at the record rate; column names in the `columns` attribute, SI
-  units (rig/tick_loop.py);
-- `steps`, `events`, `snapshots`, `status`: JSON strings, one per step / event /
-  specimen snapshot (cage pose, column fields) / stop (exit status and reason);
-  `snapshot_cage_pose` (k, 6) the snapshots' cage poses;
+  50 Hz low-pass at the record rate; per column the attributes `columns` (name),
+  `units` (s, N, N.m, m, rad) and `descriptions` (what it is and its sign convention);
+  chunked and compressed (gzip level 4 with byte shuffle: the standard filter every
+  HDF5 1.10 tool reads);
+- `steps`, `events`, `status` (stop document), `snapshots`: compound datasets, one
+  row per document, with their numbers as typed fields (rig_time_s, loads (6),
+  pose (6), cage_pose (6), wrench (6), ...) and an `extra` text field for the few
+  keys a document may add; `/snapshot_fields/<label>/<field>`: the specimen's
+  per-column fields of each snapshot (written when the run stops);
 - `modes` (b, 7): per data block its first tick time and the control mode of each
   axis (0 displacement, 1 force).
 
@@ -17,9 +22,12 @@ Everything is created up front and the file is then switched to SWMR mode
 (single writer, multiple readers), so the writer only appends and flushes after
 every data block and document: a run killed at any moment keeps everything up to
 the last flush, and the file opens with `h5py.File(path, "r", swmr=True)` (or after
-`h5clear -s`). A completed file opens normally. Written with libver=('v110',
-'latest') so the HDF5 1.10 command-line tools (h5ls, h5dump) read it. A path another run in this process is recording is refused (RecordingError)
-and that run keeps its file; an existing file is only replaced with overwrite=True.
+`h5clear -s`). When the run stops the file is closed and reopened once to add the
+snapshot fields (SWMR forbids new objects). Written with libver=('v110', 'latest')
+so the HDF5 1.10 command-line tools (h5ls, h5dump) read it. A path another run in
+this process is recording is refused (RecordingError) and that run keeps its file;
+an existing file is only replaced with overwrite=True. `metadata(f)`,
+`documents(f, name)` and `run_status(f)` read the documents back as dicts.
 """
 from __future__ import annotations
 
@@ -30,10 +38,56 @@ import h5py
 import numpy as np
 
 from protocols.errors import RecordingError
-from rig.axes import AXES
+from rig.axes import AXES, CHANNELS, LOAD_UNITS, POSE_UNITS
 
+LAYOUT = "vivo-bench run v2"
 _ACTIVE: set[str] = set()
 _STR = h5py.string_dtype()
+_LIBVER = ("v110", "latest")
+#: gzip (deflate) level 4 with shuffle: ~the size of level 9 at a fraction of the time.
+COMPRESSION = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+
+_V6 = (np.float64, (6,))
+STEP_DTYPE = np.dtype([("name", _STR), ("sop", _STR), ("description", _STR),
+                       ("rig_time_s", np.float64), ("extra", _STR)])
+EVENT_DTYPE = np.dtype([("name", _STR), ("action", _STR), ("step", _STR),
+                        ("rig_time_s", np.float64), ("loads", _V6), ("pose", _V6),
+                        ("extra", _STR)])
+STATUS_DTYPE = np.dtype([("exit_status", _STR), ("reason", _STR), ("rig_time_s", np.float64),
+                         ("wall_s", np.float64), ("extra", _STR)])
+SNAPSHOT_DTYPE = np.dtype([("label", _STR), ("rig_time_s", np.float64), ("cage_pose", _V6),
+                           ("wrench", _V6)])
+_DOC_DTYPES = {"steps": STEP_DTYPE, "events": EVENT_DTYPE, "status": STATUS_DTYPE,
+               "snapshots": SNAPSHOT_DTYPE}
+_FIELD_UNITS = {"loads": "N, N, N, N.m, N.m, N.m (Fx Fy Fz Mx My Mz)",
+                "pose": "m, m, m, rad, rad, rad (AP ML SI AA FE IE)",
+                "cage_pose": "m, m, m, rad, rad, rad (AP ML SI AA FE IE)",
+                "wrench": "N, N, N, N.m, N.m, N.m (on the rig, Fx Fy Fz Mx My Mz)",
+                "rig_time_s": "s", "wall_s": "s"}
+
+_FRAME = ("rig frame: x AP, y ML, z SI (up), rotations AA about x, FE about y, IE about z, "
+          "right-handed")
+
+
+def column_info(name: str) -> tuple[str, str]:
+    """(unit, description with sign convention) of a record column name."""
+    if name == "time_s":
+        return "s", "rig time since the first tick"
+    kind, _, rest = name.partition("_")
+    if kind == "load":
+        ch = rest.split("_")[0]
+        a = CHANNELS.index(ch)
+        return LOAD_UNITS[a], (f"load cell {ch} ({AXES[a]} axis), the specimen's load on the "
+                               f"rig; compressive VL positive (+Fz pushes the rig up); {_FRAME}")
+    if rest in AXES:
+        a = AXES.index(rest)
+        what = {"pose": "actuator position (encoder) about the fixture datum",
+                "setpoint": "controller setpoint (a position, or a load in N / N.m while the "
+                            "axis is in force control: see /modes)",
+                "cage": "cage pose relative to the foam surface (cage_SI < 0: subsidence)"}[kind]
+        unit = POSE_UNITS[a] if kind != "setpoint" else f"{POSE_UNITS[a]} or {LOAD_UNITS[a]}"
+        return unit, f"{rest} {what}; {_FRAME}"
+    return "", ""
 
 
 def _json_default(o):
@@ -48,6 +102,89 @@ def to_json(d) -> str:
     return json.dumps(d, default=_json_default)
 
 
+def _attr_value(v):
+    """A value h5py stores as a plain attribute, or None (then it becomes a sub-group)."""
+    if v is None:
+        return "none"
+    if isinstance(v, (bool, np.bool_)):
+        return np.bool_(v)
+    if isinstance(v, (int, float, np.integer, np.floating, str)):
+        return v
+    if isinstance(v, (list, tuple, np.ndarray)):
+        a = np.asarray(v) if len(v) else np.zeros(0)
+        if a.dtype.kind in "fiub":
+            return a
+        if all(isinstance(x, str) for x in v):
+            return np.array(list(v), dtype=_STR)
+        return to_json(v)
+    return None if isinstance(v, dict) else repr(v)
+
+
+def write_attrs(group: h5py.Group, d: dict) -> None:
+    """A nested dict as attributes of `group`, one sub-group per nested dict."""
+    for k, v in d.items():
+        val = _attr_value(v)
+        if val is None:
+            write_attrs(group.require_group(str(k)), v)
+        else:
+            group.attrs[str(k)] = val
+
+
+def read_attrs(group: h5py.Group) -> dict:
+    """The inverse of write_attrs (arrays as lists, the 'none' marker as None)."""
+    out = {}
+    for k, v in group.attrs.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        if isinstance(v, np.ndarray):
+            v = [x.decode() if isinstance(x, bytes) else x for x in v.tolist()]
+        elif isinstance(v, np.generic):
+            v = v.item()
+        out[k] = None if v == "none" else v
+    for k, g in group.items():
+        if isinstance(g, h5py.Group):
+            out[k] = read_attrs(g)
+    return out
+
+
+def _v6(x) -> np.ndarray:
+    a = np.zeros(6) if x is None else np.asarray(x, float).ravel()
+    return a if a.size == 6 else np.full(6, np.nan)
+
+
+def _row(name: str, doc: dict) -> np.ndarray:
+    dt = _DOC_DTYPES[name]
+    row = np.zeros(1, dtype=dt)
+    fixed = [f for f in dt.names if f != "extra"]
+    for f in fixed:
+        v = doc.get(f)
+        if dt[f].shape == (6,):
+            row[f] = _v6(v)
+        elif dt[f] == np.float64:
+            row[f] = np.nan if v is None else float(v)
+        else:
+            row[f] = "" if v is None else str(v)
+    if "extra" in dt.names:
+        row["extra"] = to_json({k: v for k, v in doc.items() if k not in fixed})
+    return row
+
+
+def _doc(name: str, rec) -> dict:
+    dt = _DOC_DTYPES[name]
+    d = {}
+    for f in dt.names:
+        v = rec[f]
+        if f == "extra":
+            d.update(json.loads(v.decode() if isinstance(v, bytes) else v))
+        elif dt[f].shape == (6,):
+            d[f] = np.asarray(v).tolist()
+        elif dt[f] == np.float64:
+            d[f] = float(v)
+        else:
+            d[f] = v.decode() if isinstance(v, bytes) else str(v)
+    return d
+
+
 class HDF5Recorder:
     """Subscriber writing a run's documents to one HDF5 file."""
 
@@ -56,12 +193,15 @@ class HDF5Recorder:
         key = str(self.path)
         if key in _ACTIVE:
             raise RecordingError("out", str(path), "a file no other run is recording")
+        if self.path.is_dir():
+            raise RecordingError("out", str(path), "a file path (this is a folder)")
         if self.path.exists() and not overwrite:
-            raise RecordingError("out", str(path), "a new file (or overwrite=True / --overwrite)")
+            raise RecordingError("out", str(path), "a new file (or --overwrite)")
         if not self.path.parent.is_dir():
-            raise RecordingError("out", str(path), "a path in an existing directory")
+            raise RecordingError("out", str(path), "a path in an existing folder")
         self.overwrite = overwrite
         self.f = None
+        self._fields: dict[str, dict] = {}
 
     def __call__(self, name: str, doc: dict) -> None:
         if name == "start":
@@ -74,12 +214,15 @@ class HDF5Recorder:
             if len(doc["raw"]):
                 self._append("modes", np.concatenate([doc["raw"][:1, 0], doc["modes"]])[None, :])
         elif name in ("step", "event"):
-            self._append(name + "s", np.array([to_json(doc)], dtype=object))
+            self._append(name + "s", _row(name + "s", doc))
         elif name == "snapshot":
-            self._append("snapshots", np.array([to_json(doc)], dtype=object))
+            self._append("snapshots", _row("snapshots", doc))
             self._append("snapshot_cage_pose", np.asarray(doc["cage_pose"], float)[None, :])
+            self._fields[str(doc.get("label", len(self._fields)))] = {
+                k: np.asarray(v) for k, v in doc.items()
+                if k not in SNAPSHOT_DTYPE.names and np.ndim(v) >= 1}
         elif name == "stop":
-            self._append("status", np.array([to_json(doc)], dtype=object))
+            self._append("status", _row("status", doc))
             self.f.flush()
             self.close()
             return
@@ -87,28 +230,39 @@ class HDF5Recorder:
 
     def _open(self, doc: dict) -> None:
         _ACTIVE.add(str(self.path))
-        self.f = h5py.File(self.path, "w", libver=("v110", "latest"))
-        self.f.attrs["metadata"] = to_json(doc)
+        self.f = h5py.File(self.path, "w", libver=_LIBVER)
+        f = self.f
+        f.attrs["layout"] = LAYOUT
         for k in ("uid", "setup", "material", "sample_id", "plan"):
             if k in doc:
-                self.f.attrs[k] = str(doc[k])
-        self.f.attrs["specimen"] = str(doc.get("specimen", {}).get("name", ""))
+                f.attrs[k] = str(doc[k])
+        f.attrs["specimen"] = str(doc.get("specimen", {}).get("name", ""))
+        write_attrs(f.create_group("metadata"), doc)
         from protocols.run_engine import COLUMNS
-        for name, dtype, chunk in (("raw", np.float32, 4096), ("recorded", np.float64, 256)):
-            ds = self.f.create_dataset(name, shape=(0, len(COLUMNS)), maxshape=(None, len(COLUMNS)),
-                                       dtype=dtype, chunks=(chunk, len(COLUMNS)))
-            ds.attrs["columns"] = list(COLUMNS)
-            ds.attrs["units"] = "SI: s, N, N.m, m, rad"
-        for name in ("steps", "events", "snapshots", "status"):
-            self.f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=_STR, chunks=(64,))
-        self.f.create_dataset("snapshot_cage_pose", shape=(0, 6), maxshape=(None, 6),
+        info = [column_info(c) for c in COLUMNS]
+        for name, dtype, chunk, what in (
+                ("raw", np.float32, 8192, "every control tick, unfiltered"),
+                ("recorded", np.float64, 1024, "after the 50 Hz low-pass, at the record rate")):
+            ds = f.create_dataset(name, shape=(0, len(COLUMNS)), maxshape=(None, len(COLUMNS)),
+                                  dtype=dtype, chunks=(chunk, len(COLUMNS)), **COMPRESSION)
+            ds.attrs["description"] = f"one row per sample ({what}); columns below, SI units"
+            ds.attrs["columns"] = np.array(list(COLUMNS), dtype=_STR)
+            ds.attrs["units"] = np.array([u for u, _ in info], dtype=_STR)
+            ds.attrs["descriptions"] = np.array([d for _, d in info], dtype=_STR)
+        for name, dt in _DOC_DTYPES.items():
+            ds = f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(64,))
+            ds.attrs["units"] = np.array([f"{n}: {_FIELD_UNITS[n]}" for n in dt.names
+                                          if n in _FIELD_UNITS], dtype=_STR)
+        ds = f.create_dataset("snapshot_cage_pose", shape=(0, 6), maxshape=(None, 6),
                               dtype=np.float64, chunks=(16, 6))
-        modes = self.f.create_dataset("modes", shape=(0, 7), maxshape=(None, 7), dtype=np.float64,
-                                      chunks=(64, 7))
-        modes.attrs["columns"] = ["time_s"] + [f"mode_{a}" for a in AXES]
+        ds.attrs["units"] = np.array(POSE_UNITS, dtype=_STR)
+        ds.attrs["columns"] = np.array(AXES, dtype=_STR)
+        modes = f.create_dataset("modes", shape=(0, 7), maxshape=(None, 7), dtype=np.float64,
+                                 chunks=(64, 7))
+        modes.attrs["columns"] = np.array(["time_s"] + [f"mode_{a}" for a in AXES], dtype=_STR)
         modes.attrs["codes"] = "0 displacement, 1 force"
-        self.f.swmr_mode = True
-        self.f.flush()
+        f.swmr_mode = True
+        f.flush()
 
     def _append(self, name: str, rows: np.ndarray) -> None:
         ds = self.f[name]
@@ -117,9 +271,21 @@ class HDF5Recorder:
         ds[n:] = rows
 
     def close(self) -> None:
-        if self.f is not None:
-            self.f.close()
-            self.f = None
+        if self.f is None:
+            return
+        self.f.close()
+        self.f = None
+        try:
+            if self._fields:
+                with h5py.File(self.path, "r+", libver=_LIBVER) as f:
+                    top = f.require_group("snapshot_fields")
+                    top.attrs["description"] = ("the specimen's state fields at each snapshot "
+                                                "(per column of the reduced specimen)")
+                    for label, fields in self._fields.items():
+                        g = top.require_group(label)
+                        for k, v in fields.items():
+                            g.create_dataset(k, data=v)
+        finally:
             _ACTIVE.discard(str(self.path))
 
 
@@ -128,12 +294,23 @@ def open_run(path: str | Path) -> h5py.File:
     return h5py.File(path, "r", swmr=True)
 
 
+def metadata(f: h5py.File) -> dict:
+    """The start document of an open run file, as written (nested dicts)."""
+    return read_attrs(f["metadata"])
+
+
 def run_status(f: h5py.File) -> dict:
     """The stop document of an open run file ({} when the run never stopped)."""
-    rows = f["status"].asstr()[:]
-    return json.loads(rows[-1]) if len(rows) else {}
+    ds = f["status"]
+    return _doc("status", ds[-1]) if len(ds) else {}
 
 
 def documents(f: h5py.File, name: str) -> list[dict]:
-    """The JSON documents of `steps`, `events` or `snapshots`."""
-    return [json.loads(x) for x in f[name].asstr()[:]]
+    """The documents of `steps`, `events` or `snapshots` (a snapshot with its fields)."""
+    docs = [_doc(name, r) for r in f[name][:]]
+    if name == "snapshots" and "snapshot_fields" in f:
+        for d in docs:
+            g = f["snapshot_fields"].get(d["label"])
+            if g is not None:
+                d.update({k: ds[()].tolist() for k, ds in g.items()})
+    return docs

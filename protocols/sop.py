@@ -10,6 +10,7 @@ on the same specimen and material.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -73,10 +74,11 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
 
 
 def compare(**kw) -> dict[str, dict]:
-    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary}."""
+    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary};
+    `out` is a folder (existing) that receives fc.h5 and bsj.h5."""
     out = kw.pop("out", None)
     res = {}
     for setup in ("fc", "bsj"):
-        path = None if out is None else f"{out}-{setup}.h5"
+        path = None if out is None else Path(out) / f"{setup}.h5"   # out: a folder
         res[setup] = run_sop(setup, out=path, **kw)
     return res

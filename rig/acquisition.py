@@ -6,6 +6,11 @@ time, loads, pose, setpoints, cage pose); every channel but time goes through a
 Butterworth low-pass (scipy.signal, second-order sections, state carried across
 segments so the filter is continuous over the whole run) and is then sampled at the
 record rate.
+
+The filter flushes values below the smallest normal double to zero (as DSP hardware
+does): an IIR output decaying towards a channel that returned to exactly zero would
+otherwise pass through subnormal numbers (down to 4.94e-324), which are meaningless
+in a record and slow every later operation on them.
 """
 from __future__ import annotations
 
@@ -43,7 +48,17 @@ class Acquisition:
         if len(raw) == 0:
             return raw[:0].copy()
         filt, self.zi = signal.sosfilt(self.sos, raw[:, 1:], axis=0, zi=self.zi)
+        _flush_subnormals(filt)
+        _flush_subnormals(self.zi)
         out = np.column_stack([raw[:, 0], filt])
         idx = np.arange((self.every - self.phase) % self.every, len(raw), self.every)
         self.phase = (self.phase + len(raw)) % self.every
         return out[idx]
+
+
+_TINY = np.finfo(np.float64).tiny
+
+
+def _flush_subnormals(a: np.ndarray) -> None:
+    """Set the subnormal entries of `a` to zero, in place."""
+    a[np.abs(a) < _TINY] = 0.0

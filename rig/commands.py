@@ -224,7 +224,8 @@ class RigCommands:
 
     def specimen_snapshot(self) -> dict:
         st = self.m.specimen.state()
-        d = {"cage_pose": st.cage_pose, "wrench": st.wrench}
+        # the tick loop writes the specimen's wrench into the machine's array (m.wspec)
+        d = {"cage_pose": st.cage_pose, "wrench": self.m.wspec.copy()}
         d.update(st.fields)
         return d
 

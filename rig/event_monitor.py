@@ -69,8 +69,9 @@ class Monitor:
 
 
 def vl_hard_stop(travel_m: float = 0.009) -> Monitor:
-    """The SOP's +/-9 mm VL (SI travel) hard stop."""
-    return Monitor("pose", "SI", -travel_m, travel_m, "stop_hold", "VL hard stop +/-9 mm")
+    """The SOP's +/-9 mm VL (SI travel) hard stop (its label names the travel)."""
+    return Monitor("pose", "SI", -travel_m, travel_m, "stop_hold",
+                   f"VL hard stop +/-{travel_m * 1e3:g} mm")
 
 
 def monitor_array(monitors) -> np.ndarray:

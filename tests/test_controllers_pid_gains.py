@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from controllers.analysis import analyse, loop, margins
-from controllers.gains import (G_B, G_FF, G_KAW, G_KD, G_KI, G_KP, G_OUT, G_RATE, G_TF, NGAIN,
+from controllers.gains import (AXIS_ORDER, G_B, G_FF, G_KAW, G_KD, G_KI, G_KP, G_OUT, G_RATE, G_TF, NGAIN,
                                GainError, from_dict, load)
 from controllers.pid import NPID, PID_I, bumpless, pid_step
 from solver.factory import default_linear_stiffness
@@ -64,7 +64,27 @@ def test_shipped_gains_load_and_bad_gain_sets_are_named(tmp_path):
         assert exc.value.field == field
     p = tmp_path / "g.toml"
     p.write_text('name = "x"\n[force.XX]\nkp = 1.0\n')
+    with pytest.raises(GainError, match="force.axis"):
+        load(p)
     with pytest.raises(GainError, match="displacement"):
+        from_dict({"name": "x", "force": d["force"]})      # no base: every mode required
+
+
+def test_a_gains_file_may_set_only_some_axes_the_rest_are_shipped(tmp_path):
+    shipped = load()
+    p = tmp_path / "vl.toml"
+    p.write_text('name = "VL only"\n[force.SI]\nkp = 1e-6\nki = 2e-5\nkd = 0.0\n'
+                 'output_limit = 0.02\nrate_limit = 0.05\n')
+    gs = load(p)
+    si = AXIS_ORDER.index("SI")
+    assert gs.name == "VL only"
+    assert gs.table[1, si, G_KP] == 1e-6 and gs.table[1, si, G_KI] == 2e-5
+    assert gs.table[1, si, G_TF] == 0.002                  # optional key: documented default
+    rest = np.ones((2, 6), bool)
+    rest[1, si] = False
+    assert np.array_equal(gs.table[rest], shipped.table[rest])
+    p.write_text('[force.SI]\nkp = 1e-6\n')                # a given axis needs its gains
+    with pytest.raises(GainError, match="force.SI.ki"):
         load(p)
 
 

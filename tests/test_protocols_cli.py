@@ -27,6 +27,6 @@ def test_compare_prints_fc_and_bsj_side_by_side(capsys):
 
 def test_bad_input_exits_2_with_a_named_error(capsys):
     assert main(["run", "fc", "--preload-n", "5000"]) == 2
-    assert "preload_n" in capsys.readouterr().err
+    assert "--preload-n" in capsys.readouterr().err
     assert main(["run", "fc", "--speedup", "0"]) == 2
-    assert "speedup" in capsys.readouterr().err
+    assert "--speedup" in capsys.readouterr().err

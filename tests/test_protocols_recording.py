@@ -9,10 +9,11 @@ import textwrap
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 
 from protocols.errors import RecordingError
-from protocols.recording import HDF5Recorder, documents, open_run, run_status
+from protocols.recording import HDF5Recorder, documents, metadata, open_run, run_status
 from protocols.sop import run_sop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,7 +23,7 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
     out = tmp_path / "fc.h5"
     s = run_sop("fc", speedup=100.0, out=out, sample="SB-1213-02-B")
     with h5py.File(out, "r") as f:            # a completed file opens without SWMR
-        meta = json.loads(f.attrs["metadata"])
+        meta = metadata(f)
         assert meta["sample_id"] == "SB-1213-02-B" and meta["setup"] == "fc"
         assert meta["specimen"]["name"] == "winkler" and meta["material"] == "CF-Issa"
         assert meta["gains"]["name"] == "pre-calibrated servo response"
@@ -44,6 +45,26 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
         assert modes[0, 1:].tolist() == [0, 0, 1, 0, 0, 0] and (modes[1:-1, 1:] == 1).any(axis=0).all()
         steps = [d["name"] for d in documents(f, "steps")]
         assert "ramp" in steps and "return" in steps
+        # the file describes itself: a unit and a sign convention per column
+        cols = list(f["recorded"].attrs["columns"].astype(str))
+        units = dict(zip(cols, f["recorded"].attrs["units"].astype(str)))
+        assert units["time_s"] == "s" and units["load_Fz_n"] == "N"
+        assert units["load_My_nm"] == "N.m" and units["cage_SI"] == "m"
+        assert units["cage_FE"] == "rad" and units["pose_IE"] == "rad"
+        desc = dict(zip(cols, f["recorded"].attrs["descriptions"].astype(str)))
+        assert "compressive VL positive" in desc["load_Fz_n"]
+        # documents are typed rows and groups, not JSON text
+        assert f["steps"].dtype.names[:4] == ("name", "sop", "description", "rig_time_s")
+        assert f["metadata"]["gains"]["force"]["SI"].attrs["kp"] >= 0.0
+        assert f["metadata"].attrs["sample_id"] == "SB-1213-02-B"
+        assert f["raw"].compression == "gzip" and f["recorded"].compression == "gzip"
+        # the peak snapshot's wrench is the specimen's load at the peak (was all zeros)
+        peak = f["snapshots"][1]
+        assert peak["label"].decode() == "peak"
+        assert peak["wrench"][2] == pytest.approx(s["peak_force_n"], rel=0.01)
+        assert snaps["peak"]["wrench"][2] == pytest.approx(s["peak_force_n"], rel=0.01)
+        rec = f["recorded"][:]
+        assert not ((rec != 0) & (np.abs(rec) < np.finfo(float).tiny)).any()
 
 
 def test_recorder_writes_hdf5_1_10_compatible_files(tmp_path):
@@ -78,7 +99,7 @@ def test_a_killed_run_keeps_everything_up_to_the_last_flush(tmp_path):
         # pre-load (1.2 s) plus the first 5 s chunk of the ramp, flushed before the hang
         assert f["raw"].shape[0] >= 6000
         assert f["raw"][-1, 3] > 100.0                       # VL already ramping
-        assert "metadata" in f.attrs and run_status(f) == {}
+        assert "metadata" in f and run_status(f) == {}
         assert len(f["steps"]) >= 5
 
 
@@ -111,4 +132,12 @@ def test_hdf5_1_10_tools_read_the_run_file(tmp_path):
         assert name in listing.stdout
     dump = subprocess.run(["h5dump", "-d", "/status", str(out)], capture_output=True, text=True,
                           check=True)
-    assert '\\"exit_status\\": \\"success\\"' in dump.stdout or '"exit_status": "success"' in dump.stdout
+    assert '"success"' in dump.stdout and "exit_status" in dump.stdout
+    # the compressed record and its per-column units read with the 1.10 tools
+    dump = subprocess.run(["h5dump", "-A", "-d", "/recorded", str(out)], capture_output=True,
+                          text=True, check=True)
+    assert "GZIP" in dump.stdout or "DEFLATE" in dump.stdout
+    assert '"N.m"' in dump.stdout and '"rad"' in dump.stdout
+    meta = subprocess.run(["h5dump", "-a", "/metadata/gains/force/SI/kp", str(out)],
+                          capture_output=True, text=True, check=True)
+    assert "kp" in meta.stdout

@@ -75,3 +75,17 @@ def test_crosstalk_matrix_mixes_the_channels():
     out, gw = np.zeros(6), np.zeros(6)
     read(lcp, lcx, lcg, np.array([0.0, 0.0, 1000.0, 0.0, 0.0, 0.0]), np.zeros(6), False, gw, out)
     assert out[0] == pytest.approx(10.0) and out[2] == pytest.approx(1000.0)
+
+
+def test_the_record_filter_writes_no_subnormal_numbers():
+    """A channel that returns to exactly zero: the 50 Hz filter's decay used to pass
+    through subnormal doubles (4.94e-324 in /recorded); they are flushed to zero."""
+    import numpy as np
+    from rig.acquisition import Acquisition
+    acq = Acquisition(1e-3)
+    raw = np.zeros((20000, 25))
+    raw[:, 0] = np.arange(20000) * 1e-3
+    raw[:1000, 5] = 1.0
+    out = np.vstack([acq.process(raw[:7000]), acq.process(raw[7000:])])[:, 1:]
+    assert not ((out != 0) & (np.abs(out) < np.finfo(float).tiny)).any()
+    assert out[50, 4] > 0.99 and out[-1, 4] == 0.0       # 0.5 s: the step still passes (100 Hz record)
