@@ -8,8 +8,8 @@ Layout (every name and unit readable with h5dump / HDFView, no JSON to parse):
 - `raw` (n, 25) float32 at the control tick and `recorded` (m, 25) float64 after the
   50 Hz low-pass at the record rate; per column the attributes `columns` (name),
   `units` (s, N, N.m, m, rad) and `descriptions` (what it is and its sign convention);
-  chunked and compressed (gzip level 4 with byte shuffle: the standard filter every
-  HDF5 1.10 tool reads);
+  chunked, and compressed once the run stops (gzip level 4 with byte shuffle: the
+  standard filter every HDF5 1.10 tool reads);
 - `steps`, `events`, `status` (stop document), `snapshots`: compound datasets, one
   row per document, with their numbers as typed fields (rig_time_s, loads (6),
   pose (6), cage_pose (6), wrench (6), ...) and an `extra` text field for the few
@@ -22,8 +22,9 @@ Everything is created up front and the file is then switched to SWMR mode
 (single writer, multiple readers), so the writer only appends and flushes after
 every data block and document: a run killed at any moment keeps everything up to
 the last flush, and the file opens with `h5py.File(path, "r", swmr=True)` (or after
-`h5clear -s`). When the run stops the file is closed and reopened once to add the
-snapshot fields (SWMR forbids new objects). Written with libver=('v110', 'latest')
+`h5clear -s`). When the run stops the file is rewritten once, compressed and with the
+snapshot fields added (SWMR forbids new objects; see `_finalize`); a killed run's
+file stays as it was flushed, uncompressed. Written with libver=('v110', 'latest')
 so the HDF5 1.10 command-line tools (h5ls, h5dump) read it. A path another run in
 this process is recording is refused (RecordingError) and that run keeps its file;
 an existing file is only replaced with overwrite=True. `metadata(f)`,
@@ -46,6 +47,8 @@ _STR = h5py.string_dtype()
 _LIBVER = ("v110", "latest")
 #: gzip (deflate) level 4 with shuffle: ~the size of level 9 at a fraction of the time.
 COMPRESSION = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+#: Rows per chunk of the record datasets (raw at the tick, recorded at the record rate).
+_CHUNK_ROWS = {"raw": 4096, "recorded": 512}
 
 _V6 = (np.float64, (6,))
 STEP_DTYPE = np.dtype([("name", _STR), ("sop", _STR), ("description", _STR),
@@ -240,11 +243,11 @@ class HDF5Recorder:
         write_attrs(f.create_group("metadata"), doc)
         from protocols.run_engine import COLUMNS
         info = [column_info(c) for c in COLUMNS]
-        for name, dtype, chunk, what in (
-                ("raw", np.float32, 8192, "every control tick, unfiltered"),
-                ("recorded", np.float64, 1024, "after the 50 Hz low-pass, at the record rate")):
+        for name, dtype, what in (
+                ("raw", np.float32, "every control tick, unfiltered"),
+                ("recorded", np.float64, "after the 50 Hz low-pass, at the record rate")):
             ds = f.create_dataset(name, shape=(0, len(COLUMNS)), maxshape=(None, len(COLUMNS)),
-                                  dtype=dtype, chunks=(chunk, len(COLUMNS)), **COMPRESSION)
+                                  dtype=dtype, chunks=(_CHUNK_ROWS[name], len(COLUMNS)))
             ds.attrs["description"] = f"one row per sample ({what}); columns below, SI units"
             ds.attrs["columns"] = np.array(list(COLUMNS), dtype=_STR)
             ds.attrs["units"] = np.array([u for u, _ in info], dtype=_STR)
@@ -276,17 +279,43 @@ class HDF5Recorder:
         self.f.close()
         self.f = None
         try:
-            if self._fields:
-                with h5py.File(self.path, "r+", libver=_LIBVER) as f:
-                    top = f.require_group("snapshot_fields")
-                    top.attrs["description"] = ("the specimen's state fields at each snapshot "
-                                                "(per column of the reduced specimen)")
-                    for label, fields in self._fields.items():
-                        g = top.require_group(label)
-                        for k, v in fields.items():
-                            g.create_dataset(k, data=v)
+            _finalize(self.path, self._fields)
         finally:
             _ACTIVE.discard(str(self.path))
+
+
+def _finalize(path: Path, fields: dict[str, dict]) -> None:
+    """Rewrite a stopped run's file compactly: `raw` and `recorded` compressed in whole
+    chunks, the snapshot fields added (SWMR forbids new objects while recording).
+
+    While recording, rows are appended uncompressed after every block so a killed run
+    keeps them; compressing those growing chunks would rewrite each chunk at every
+    flush and leave the old copies as dead space (a compressed SWMR file came out
+    larger than an uncompressed one). The new file replaces the old one atomically."""
+    import os
+    tmp = path.with_name(path.name + ".tmp")
+    with h5py.File(path, "r") as src, h5py.File(tmp, "w", libver=_LIBVER) as dst:
+        for k, v in src.attrs.items():
+            dst.attrs[k] = v
+        for name, obj in src.items():
+            if name in ("raw", "recorded"):
+                data = obj[:]
+                chunk = (max(1, min(len(data), _CHUNK_ROWS[name])), data.shape[1])
+                ds = dst.create_dataset(name, data=data, maxshape=(None, data.shape[1]),
+                                        chunks=chunk, **COMPRESSION)
+                for k, v in obj.attrs.items():
+                    ds.attrs[k] = v
+            else:
+                src.copy(obj, dst, name=name)
+        if fields:
+            top = dst.create_group("snapshot_fields")
+            top.attrs["description"] = ("the specimen's state fields at each snapshot "
+                                        "(per column of the reduced specimen)")
+            for label, fd in fields.items():
+                g = top.require_group(label)
+                for k, v in fd.items():
+                    g.create_dataset(k, data=v)
+    os.replace(tmp, path)
 
 
 def open_run(path: str | Path) -> h5py.File:

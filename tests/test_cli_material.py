@@ -61,3 +61,25 @@ def test_bad_input_one_line_nonzero_exit():
     assert p.returncode != 0
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "material" in lines[0] and "'nope'" in lines[0]
+
+
+def test_fit_cli_takes_a_lab_export_reports_data_and_fit_and_plots(tmp_path):
+    """A lab export starts at (0, 0) (was refused with a garbled message); the CLI
+    prints the data's E and yield next to the fit's, plots, and keeps the output rule."""
+    from test_materials_fit import _lab_curve
+    eps, sig = _lab_curve(noise=0.01)
+    csv = tmp_path / "lab.csv"
+    np.savetxt(csv, np.c_[eps, sig / 1e6], delimiter=",", header="strain,stress_mpa",
+               comments="")
+    out, png = tmp_path / "fit" / "lab.toml", tmp_path / "fit" / "lab.png"
+    cmd = [sys.executable, "-m", "protocols.cli", "material", "fit", str(csv), "--out", str(out),
+           "--plot", str(png), "--json"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["e_mpa"] == pytest.approx(150.0, rel=0.04) and d["yield_mpa"] == pytest.approx(5.0, rel=0.02)
+    assert d["data_e_mpa"] == pytest.approx(150.0, rel=0.04)
+    assert d["data_yield_mpa"] == pytest.approx(5.0, rel=0.02)
+    assert out.exists() and png.stat().st_size > 10_000
+    p = subprocess.run(cmd, capture_output=True, text=True)      # no silent overwrite
+    assert p.returncode == 2 and "--out" in p.stderr and "--overwrite" in p.stderr
