@@ -73,8 +73,8 @@ def add_run_options(p, *, compare: bool) -> None:
     p.add_argument("--preload-n", type=float, default=10.0, help="VL pre-load in N (default: 10)")
     p.add_argument("--peak-n", type=float, default=4000.0, help="ramp peak in N (default: 4000)")
     p.add_argument("--stop-mm", type=float, default=9.0,
-                   help="VL hard-stop travel in mm: beyond it the rig unloads and returns "
-                        "(default: 9)")
+                   help="VL hard-stop travel in mm: beyond it the rig stops and holds, exit "
+                        "status 3 (default: 9)")
     p.add_argument("--cycle-hz", type=float, default=SOP_CYCLE_FREQUENCY_HZ,
                    help=f"ramp rate as one cycle's frequency in Hz: the ramp lasts 1/f s "
                         f"(default: {SOP_CYCLE_FREQUENCY_HZ:g})")
@@ -101,7 +101,8 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, metavar="FILE.h5",
                    help="record the run to HDF5 (default: no file)")
     p.add_argument("--plot", default=None, metavar="FILE.png",
-                   help="figure: subsidence and rotation vs force, off-axis loads vs time")
+                   help="figure: subsidence and rotation vs force, off-axis loads vs time "
+                        "(default: none)")
     p.set_defaults(func=_run)
     q = sub.add_parser("compare", help="run FC and BSJ on the same specimen, side by side",
                        epilog=COMPARE_EXAMPLES + "\n" + EXIT_CODES_HELP, formatter_class=fmt)

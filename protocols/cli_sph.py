@@ -4,7 +4,10 @@ Parses, calls solver.sph and prints; lengths in mm and forces in N at this edge.
 """
 from __future__ import annotations
 
+import argparse
 import json
+
+from protocols.outcomes import EXIT_CODES_HELP
 
 
 def register(sub) -> None:
@@ -21,17 +24,65 @@ def register(sub) -> None:
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=_bench)
 
-    p = sub.add_parser("indent", help="chapter-3 indentation protocol on the SPH prism")
-    p.add_argument("tip", choices=["flat", "sharp"])
-    p.add_argument("--material", default="SB-CF-187")
-    p.add_argument("--marrow-fraction", type=float, default=0.0)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--resolution", type=int, default=8, help="particles per 10 mm edge")
-    p.add_argument("--out", default=None, help="HDF5 file for histories and snapshots")
-    p.add_argument("--vtk", default=None, help="directory for .vtu snapshots")
-    p.add_argument("--plot", default=None, help="PNG of the final von Mises cross-section")
-    p.add_argument("--json", action="store_true")
+    p = sub.add_parser("indent", help="chapter-3 indentation protocol on the SPH prism",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog=INDENT_EPILOG + "\n" + EXIT_CODES_HELP)
+    p.add_argument("tip", type=str.lower, choices=["flat", "sharp"], help="indenter (flat | sharp)")
+    p.add_argument("--material", default="SB-CF-187",
+                   help="bone material: preset or FILE.toml[:NAME] (default: SB-CF-187)")
+    p.add_argument("--marrow-fraction", type=float, default=0.0,
+                   help="share of the particles that are marrow, 0-1 (default: 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the marrow draw (default: 0)")
+    p.add_argument("--resolution", type=int, default=8,
+                   help="particles per 10 mm edge of the 10 x 10 x 20 mm prism (default: 8)")
+    p.add_argument("--out", default=None, metavar="FILE.h5",
+                   help="HDF5 file for histories and snapshots (default: none)")
+    p.add_argument("--vtk", default=None, metavar="DIR", help="folder for .vtu snapshots")
+    p.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="figure of the final von Mises cross-section (default: none)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("--yes", action="store_true",
+                   help=f"run even when the estimated wall time exceeds "
+                        f"{COST_LIMIT_S / 3600:g} h on this machine")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line on stderr (it is off anyway when stderr is not a "
+                        "terminal)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_indent)
+
+
+#: A run whose kinetic / internal energy ratio (past the first increment's start)
+#: exceeds this is not quasi-static: inertia carries part of the indenter force. 5 %
+#: is the usual bound for explicit quasi-static analyses (kinetic energy a small
+#: fraction of the internal energy).
+QUASI_STATIC_KE_RATIO = 0.05
+#: Wall-time estimate of `indent`: seconds per particle-step on the 2-core machine (the
+#: README's benchmark: 1.07 M particle-steps/s on 2 threads) x particles (2 r^3 for the
+#: 10 x 10 x 20 mm prism) x steps. The staircase takes 2564 r steps at its initial time
+#: step (total time / dt at r = 4 and 8; dt follows the particle spacing), more when
+#: the smoothing length shrinks, so the estimate is a lower bound.
+SECONDS_PER_PARTICLE_STEP = 1.0e-6
+STEPS_PER_RESOLUTION = 2564.0
+#: Beyond this estimated wall time `indent` asks for --yes before it starts.
+COST_LIMIT_S = 3600.0
+
+INDENT_EPILOG = f"""Progress (depth, force, percent, time left) is drawn on stderr when it is a
+terminal (--quiet turns it off). A run estimated to take more than
+{COST_LIMIT_S / 3600:g} h says so and needs --yes. A result whose kinetic / internal energy
+ratio exceeds {QUASI_STATIC_KE_RATIO:g} is not quasi-static: a warning is printed and the
+JSON has "quasi_static": false.
+
+examples:
+  vivo-bench indent flat --resolution 8 --plot flat.png
+  vivo-bench indent sharp --marrow-fraction 0.72 --seed 1 --out sharp.h5 --json
+"""
+
+
+def estimated_indent_wall_s(resolution: int) -> float:
+    """Rough wall time (s) of an indent run on this machine (see the constants): 21 s at
+    resolution 8, 5.6 min at 16, 1.5 h at 32, 6 days at 100."""
+    particles = 2.0 * resolution ** 3
+    return SECONDS_PER_PARTICLE_STEP * particles * STEPS_PER_RESOLUTION * resolution
 
 
 def _bench(args) -> int:
@@ -48,51 +99,78 @@ def _bench(args) -> int:
 
 
 def _indent(args) -> int:
+    import sys
     from pathlib import Path
 
-    import sys
-
+    from protocols.outputs import check_file, check_folder, prepare, prepare_folder
+    from protocols.progress import Progress, format_duration
     from solver.sph import SimulationError, drivers, output
+    from solver.sph.errors import SPHInputError
+    if args.resolution < 1:
+        raise SPHInputError("--resolution", args.resolution, "an integer >= 1")
+    out = check_file("--out", args.out, args.overwrite, suffixes=(".h5", ".hdf5")) if args.out else None
+    plot = check_file("--plot", args.plot, args.overwrite, suffixes=(".png", ".pdf", ".svg")) \
+        if args.plot else None
+    vtk = check_folder("--vtk", args.vtk, ["indent_final.vtu"], args.overwrite) if args.vtk else None
+    est = estimated_indent_wall_s(args.resolution)
+    if est > COST_LIMIT_S and not args.yes:
+        print(f"vivo-bench: indent at --resolution {args.resolution} "
+              f"({2 * args.resolution ** 3} particles) is estimated at {format_duration(est)} "
+              f"of wall time on this machine; add --yes to run it", file=sys.stderr)
+        return 2
     writer = None
     snap_every = 10
     state = {"k": 0}
+    bar = Progress(total=10.0, unit="mm", label=f"{args.tip} indent", quiet=args.quiet)
 
     def on_sample(sim, hist):
         state["k"] += 1
+        bar.update(max(hist.depth_m) * 1e3 if hist.depth_m else 0.0,
+                   note=f"force {hist.force_n[-1]:.1f} N" if hist.force_n else "")
         if state["k"] % snap_every:
             return
         if writer is not None:
             writer.snapshot(sim)
-        if args.vtk:
-            output.write_vtu(Path(args.vtk) / f"indent_{state['k']:05d}.vtu", sim)
+        if vtk is not None:
+            output.write_vtu(vtk / f"indent_{state['k']:05d}.vtu", sim)
 
-    if args.out:
-        writer = output.H5Writer(args.out, {"protocol": "indent", "tip": args.tip,
-                                            "material": args.material,
-                                            "marrow_fraction": args.marrow_fraction,
-                                            "seed": args.seed, "resolution": args.resolution})
+    if vtk is not None:
+        prepare_folder(vtk)
+    if out is not None:
+        writer = output.H5Writer(prepare(out), {"protocol": "indent", "tip": args.tip,
+                                                "material": args.material,
+                                                "marrow_fraction": args.marrow_fraction,
+                                                "seed": args.seed, "resolution": args.resolution})
     try:
         r = drivers.indent(args.tip, args.material, args.marrow_fraction, args.seed,
                            args.resolution, on_sample=on_sample)
+        bar.close()
         if writer is not None:
             writer.history(r.history.arrays())
             writer.snapshot(r.sim)
     except SimulationError as err:
+        bar.close("failed")
         if writer is not None:
             writer.history(err.history.arrays())
         print(f"vivo-bench: simulation failed: {err}", file=sys.stderr)
-        return 3
+        return 4
     finally:
         if writer is not None:
             writer.close()
-    if args.vtk:
-        output.write_vtu(Path(args.vtk) / "indent_final.vtu", r.sim)
-    if args.plot:
-        output.plot_section(r.sim, "von_mises", args.plot, bodies=r.sim.bodies)
+    if vtk is not None:
+        output.write_vtu(vtk / "indent_final.vtu", r.sim)
+    if plot is not None:
+        output.plot_section(r.sim, "von_mises", prepare(plot), bodies=r.sim.bodies)
     h = r.history
+    quasi = r.max_ke_ratio <= QUASI_STATIC_KE_RATIO
     res = {"depth_mm": [d * 1e3 for d in h.depth_m], "force_n": list(h.force_n),
            "peak_force_n": r.peak_force_n, "particles": r.sim.p.n, "wall_s": r.wall_s,
-           "max_ke_ratio": r.max_ke_ratio, "increments": r.increments}
+           "max_ke_ratio": r.max_ke_ratio, "quasi_static": quasi,
+           "ke_ratio_limit": QUASI_STATIC_KE_RATIO, "increments": r.increments}
+    if not quasi:
+        print(f"vivo-bench: warning: not quasi-static: the kinetic / internal energy ratio "
+              f"reached {r.max_ke_ratio:.3g} (> {QUASI_STATIC_KE_RATIO:g}); inertia carries "
+              f"part of the force", file=sys.stderr)
     if args.json:
         print(json.dumps(res))
     else:

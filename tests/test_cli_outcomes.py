@@ -64,17 +64,19 @@ def test_compare_out_is_a_folder_checked_before_any_work(tmp_path):
     assert (tmp_path / "B" / "fc.h5").exists() and (tmp_path / "B" / "bsj.h5").exists()
 
 
-def test_options_that_do_not_apply_are_errors_or_stated_notes():
-    p = vb("run", "fc", "--astm-pushrod")
-    assert p.returncode == 2 and "--astm-pushrod" in p.stderr
-    p = vb("run", "bsj", "--coordinates", "grood_suntay")
-    assert p.returncode == 2 and "--coordinates" in p.stderr
-    p = vb("run", "fc", "--tick-ms", "0")                      # the flag, not tick_s
-    assert p.returncode == 2 and "--tick-ms" in p.stderr and "tick_s" not in p.stderr
-    p = vb("run", "fc", "--peak-n", "9000")
-    assert p.returncode == 2 and "--peak-n" in p.stderr
-    p = vb("run", "fc", "--specimen", "linear", "--weak-material", "CF-Schulze-20")
-    assert p.returncode == 2 and "--specimen winkler" in p.stderr
+def test_options_that_do_not_apply_are_errors_or_stated_notes(capsys):
+    # in-process (protocols.cli.main, as tests/test_protocols_cli.py): each is refused
+    # before any work, so a subprocess per case would only add interpreter start-ups
+    from protocols.cli import main
+    for argv, flag in ((["run", "fc", "--astm-pushrod"], "--astm-pushrod"),
+                       (["run", "bsj", "--coordinates", "grood_suntay"], "--coordinates"),
+                       (["run", "fc", "--tick-ms", "0"], "--tick-ms"),
+                       (["run", "fc", "--peak-n", "9000"], "--peak-n"),
+                       (["run", "fc", "--specimen", "linear", "--weak-material", "CF-Schulze-20"],
+                        "--specimen winkler")):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert flag in err and "tick_s" not in err, (argv, err)
 
 
 def test_help_documents_exit_codes_defaults_and_examples():
@@ -88,3 +90,33 @@ def test_help_documents_exit_codes_defaults_and_examples():
     assert "(default: 9)" in run and "default: 0.0065" in run
     shown = vb("gains", "show")
     assert shown.returncode == 0 and "force" in shown.stdout and "SI" in shown.stdout
+
+
+def test_a_material_toml_drives_either_foam_half(tmp_path):
+    """A fitted or user material (TOML, as `material fit --out` writes it) for one half
+    of the foam pair, validated as `material show` validates it."""
+    import json
+    from dataclasses import replace
+
+    from solver.materials import preset
+    from solver.materials.library import foam_to_toml
+    soft = replace(preset("CF-Schulze-20"), name="my-foam", source="test")
+    toml = tmp_path / "my-foam.toml"
+    toml.write_text(foam_to_toml(soft))
+    out = tmp_path / "fc.h5"
+    p = vb("run", "fc", *FAST, "--weak-material", toml, "--out", out, "--json")
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["material"] == "my-foam/CF-Issa-30"
+    from protocols.recording import metadata, open_run
+    with open_run(out) as f:
+        spec = metadata(f)["specimen"]
+        assert spec["weak_material"] == "my-foam" and spec["strong_material"] == "CF-Issa-30"
+    # the softer 20 PCF half subsides more than the shipped one (6.44 mm, CF-Issa)
+    assert s["axial_subsidence_mm"] > 6.5
+    bad = tmp_path / "bad.toml"
+    bad.write_text('["x"]\nmodel = "crushable_foam"\nyoungs_modulus_mpa = -1\n')
+    p = vb("run", "fc", "--weak-material", bad)
+    assert p.returncode == 2 and "--weak-material" in p.stderr and "Traceback" not in p.stderr
+    p = vb("run", "fc", "--material", "cf-schulze", "--strong-material", "CF-Schulze-20")
+    assert p.returncode == 2 and "weaker" in p.stderr

@@ -134,10 +134,12 @@ def test_hdf5_1_10_tools_read_the_run_file(tmp_path):
                           check=True)
     assert '"success"' in dump.stdout and "exit_status" in dump.stdout
     # the compressed record and its per-column units read with the 1.10 tools
-    dump = subprocess.run(["h5dump", "-A", "-d", "/recorded", str(out)], capture_output=True,
-                          text=True, check=True)
-    assert "GZIP" in dump.stdout or "DEFLATE" in dump.stdout
-    assert '"N.m"' in dump.stdout and '"rad"' in dump.stdout
+    dump = subprocess.run(["h5dump", "-p", "-H", "-d", "/recorded", str(out)],
+                          capture_output=True, text=True, check=True)
+    assert "COMPRESSION DEFLATE" in dump.stdout
+    units = subprocess.run(["h5dump", "-a", "/recorded/units", str(out)], capture_output=True,
+                           text=True, check=True)
+    assert '"N.m"' in units.stdout and '"rad"' in units.stdout
     meta = subprocess.run(["h5dump", "-a", "/metadata/gains/force/SI/kp", str(out)],
                           capture_output=True, text=True, check=True)
     assert "kp" in meta.stdout

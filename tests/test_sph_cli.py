@@ -30,7 +30,8 @@ def test_indent_json_and_outputs(tmp_path, capsys):
                  "--plot", str(png), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"depth_mm", "force_n", "peak_force_n", "particles", "wall_s",
-                        "max_ke_ratio", "increments"}
+                        "max_ke_ratio", "quasi_static", "ke_ratio_limit", "increments"}
+    assert out["quasi_static"] == (out["max_ke_ratio"] <= out["ke_ratio_limit"])
     # the chapter-3 staircase: five 2 mm increments, each with its loading and hold force
     assert [inc["depth_mm"] for inc in out["increments"]] == pytest.approx([2, 4, 6, 8, 10])
     assert all(inc["ramp_force_n"] > 0 and inc["hold_force_n"] > 0 for inc in out["increments"])
@@ -44,3 +45,14 @@ def test_indent_json_and_outputs(tmp_path, capsys):
     root = ET.parse(vtk / "indent_final.vtu").getroot()
     assert root.find(".//Piece").get("NumberOfPoints") == str(out["particles"])
     assert png.stat().st_size > 1000
+
+
+def test_indent_far_beyond_the_machine_asks_for_yes_before_it_starts(tmp_path):
+    import subprocess
+    import sys
+    out = tmp_path / "big.h5"
+    p = subprocess.run([sys.executable, "-m", "protocols.cli", "indent", "flat", "--resolution",
+                        "100", "--out", str(out)], capture_output=True, text=True)
+    assert p.returncode == 2 and "--yes" in p.stderr and "2000000 particles" in p.stderr
+    assert "h" in p.stderr.split("estimated at")[1]                # hours, not seconds
+    assert not out.exists()                                   # nothing started

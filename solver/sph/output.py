@@ -111,6 +111,29 @@ def write_vtu(path: str | Path, sim) -> Path:
     return path
 
 
+#: Field names in words for figure labels.
+FIELD_LABELS = {"von_mises": "von Mises equivalent stress", "pressure": "pressure",
+                "plastic_strain": "equivalent plastic strain (-)", "density": "density (kg/m^3)"}
+
+
+def _outline(ax, body, plane_y: float, xr, zr, color: str, label: str) -> None:
+    """The body's outline in the section y = plane_y: the zero contour of its signed
+    distance (solver/sph/shapes.py), so every shape (punch, cone, cage) draws the same way."""
+    from .shapes import shape_sdf
+    xs = np.linspace(*xr, 241)
+    zs = np.linspace(*zr, 241)
+    d = np.empty((zs.size, xs.size))
+    rt = np.asarray(body.rotation).T
+    for i, z in enumerate(zs):
+        for j, xv in enumerate(xs):
+            q = rt @ (np.array([xv, plane_y, z]) - body.position)
+            d[i, j] = shape_sdf(body.shape, body.par, q[0], q[1], q[2])[0]
+    if d.min() < 0.0 < d.max():
+        cs = ax.contour(xs * 1e3, zs * 1e3, d, levels=[0.0], colors=color, linewidths=1.5)
+        ax.plot([], [], color=color, lw=1.5, label=f"{label} outline")
+        del cs
+
+
 def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png",
                  plane_y: float = 0.0, bodies=()) -> Path:
     """Cross-section y = plane_y (m) of a field, particles within half a spacing of it,
@@ -125,20 +148,27 @@ def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png"
     dx0 = float(sim.p.dx0.max())
     sel = np.abs(x[:, 1] - plane_y) < 0.5 * dx0
     vals = f[field][sel]
-    label = field
+    label = FIELD_LABELS.get(field, field.replace("_", " "))
     if field in ("pressure", "von_mises"):
         vals = vals / 1e6
-        label = f"{field} (MPa)"
-    fig, ax = plt.subplots(figsize=(6, 5))
+        label = f"{label} (MPa)"
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
     sc = ax.scatter(x[sel, 0] * 1e3, x[sel, 2] * 1e3, c=vals, s=max(4.0, 400.0 * dx0 * 1e3 / np.sqrt(sel.sum() + 1)),
-                    cmap="viridis", marker="s")
+                    cmap="viridis", marker="s", label="particles in the section")
     fig.colorbar(sc, ax=ax, label=label)
-    for b in bodies:
-        ax.plot(b.position[0] * 1e3, b.position[2] * 1e3, "r+", ms=12)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("z (mm)")
+    lo, hi = x[:, [0, 2]].min(axis=0), x[:, [0, 2]].max(axis=0)
+    pad = 0.25 * float(max(hi - lo))
+    for k, b in enumerate(bodies):
+        _outline(ax, b, plane_y, (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad),
+                 f"C{3 + k}", b.name)
+    ax.set_xlim(lo[0] * 1e3 - pad * 1e3, hi[0] * 1e3 + pad * 1e3)
+    ax.set_ylim(lo[1] * 1e3 - pad * 1e3, hi[1] * 1e3 + pad * 1e3)
+    ax.set_xlabel("x, across the specimen (mm)")
+    ax.set_ylabel("z, height (mm)")
     ax.set_aspect("equal")
-    ax.set_title(f"{label} at y = {plane_y * 1e3:.1f} mm, t = {sim.t * 1e3:.3f} ms")
+    ax.legend(loc="upper right", fontsize=7)
+    ax.set_title(f"{label}\nsection y = {plane_y * 1e3:.1f} mm at t = {sim.t * 1e3:.3f} ms",
+                 fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
