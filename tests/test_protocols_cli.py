@@ -30,3 +30,13 @@ def test_bad_input_exits_2_with_a_named_error(capsys):
     assert "--preload-n" in capsys.readouterr().err
     assert main(["run", "fc", "--speedup", "0"]) == 2
     assert "--speedup" in capsys.readouterr().err
+
+
+def test_grood_suntay_on_fc_is_a_stated_note_and_shows_in_the_table(capsys):
+    """--coordinates changed only the JSON, silently; now it says what it changes and
+    the table prints the cage angles in that setting."""
+    assert main(["run", "fc", "--speedup", "100", "--specimen", "linear",
+                 "--coordinates", "grood_suntay"]) == 0
+    cap = capsys.readouterr()
+    assert "note: --coordinates grood_suntay" in cap.err and "stay Cartesian" in cap.err
+    assert "FC cage angles at peak (grood_suntay, deg): AA" in cap.out
