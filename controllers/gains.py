@@ -8,6 +8,7 @@ order). Errors name the field, the value and the allowed range (GainError).
 """
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -110,9 +111,35 @@ def from_dict(data: dict, name: str = "", source: str = "") -> GainSet:
 
 
 def load(path: str | Path | None = None) -> GainSet:
-    """A gain-set TOML file, or the shipped pre-calibrated set when `path` is None."""
+    """A gain-set TOML file, or the shipped pre-calibrated set when `path` is None.
+
+    A file may set only some axes (whole [mode.AXIS] tables); the others are taken
+    from the shipped set."""
+    text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
+    shipped = tomllib.loads(text)
     if path is None:
-        text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
-        return from_dict(tomllib.loads(text), SHIPPED, "shipped")
+        return from_dict(shipped, SHIPPED, "shipped")
     p = Path(path)
-    return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p))
+    data = read_toml(p, GainError, "gains")
+    merged = {"name": data.get("name", p.stem)}
+    for key, sec in data.items():
+        if key in MODE_ORDER and isinstance(sec, dict):
+            merged[key] = {**shipped[key], **sec}
+        elif key != "name":
+            merged[key] = sec
+    for mode in MODE_ORDER:
+        merged.setdefault(mode, shipped[mode])
+    return from_dict(merged, p.stem, str(p))
+
+
+def to_toml(gs: GainSet, axes: list[tuple[str, str]] | None = None, comment: str = "") -> str:
+    """TOML text of a gain set; with `axes` [(mode, axis), ...] only those tables (a
+    partial file: `load` takes the other axes from the shipped set)."""
+    lines = [f"# {line}" for line in comment.splitlines()] + [f"name = {json.dumps(gs.name)}"]
+    d = gs.to_dict()
+    for mode in MODE_ORDER:
+        for ax in AXIS_ORDER:
+            if axes is not None and (mode, ax) not in axes:
+                continue
+            lines += ["", f"[{mode}.{ax}]"] + [f"{k} = {v!r}" for k, v in d[mode][ax].items()]
+    return "\n".join(lines) + "\n"

@@ -228,6 +228,18 @@ class RigCommands:
         d.update(st.fields)
         return d
 
+    def specimen_tangent(self) -> np.ndarray:
+        """The mounted specimen's 6x6 tangent stiffness at its committed state (N/m,
+        N/rad, N.m/m, N.m/rad; rig axis order), through the Specimen interface."""
+        return np.asarray(self.m.specimen.tangent(), dtype=float)
+
+    def servo_model(self):
+        """The axes' position-drive model (natural frequency, damping, tick) for loop
+        analysis (controllers/loop_model.py)."""
+        from controllers.loop_model import ServoModel
+        return ServoModel(float(self.m.config.wn_rad_s), float(self.m.config.damping),
+                          float(self.m.clock.tick_s))
+
     def describe(self) -> dict:
         return {"setup": self.setup, "specimen": self.m.specimen.describe(),
                 "gains": self.m.gains.to_dict(), "tick_s": self.m.clock.tick_s,

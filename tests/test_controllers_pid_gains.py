@@ -4,9 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from controllers.analysis import analyse, loop, margins
+from controllers.analysis import analyse, analyse_loop, axis_loop
 from controllers.gains import (G_B, G_FF, G_KAW, G_KD, G_KI, G_KP, G_OUT, G_RATE, G_TF, NGAIN,
                                GainError, from_dict, load)
+from controllers.loop_model import ServoModel
 from controllers.pid import NPID, PID_I, bumpless, pid_step
 from solver.factory import default_linear_stiffness
 
@@ -64,22 +65,22 @@ def test_shipped_gains_load_and_bad_gain_sets_are_named(tmp_path):
         assert exc.value.field == field
     p = tmp_path / "g.toml"
     p.write_text('name = "x"\n[force.XX]\nkp = 1.0\n')
-    with pytest.raises(GainError, match="displacement"):
+    with pytest.raises(GainError, match="force.axis"):
         load(p)
 
 
 def test_shipped_gains_have_positive_margins_on_the_default_specimen():
     K = np.diag(default_linear_stiffness())
-    res = analyse(load(), K, WN, ZETA, DT)
+    res = analyse(load(), K, ServoModel(WN, ZETA, DT))
     for name, m in res.items():
-        assert m["stable"], name
-        assert m["phase_margin_deg"] > 45.0 and m["gain_margin"] > 2.0, (name, m)
+        assert m.stable, name
+        assert m.pm_deg > 45.0 and m.gain_margin > 2.0, (name, m)
     # the force loops cross over at 20-30 rad/s as the gain file states
-    assert all(20.0 < res[f"force.{a}"]["crossover_rad_s"] < 30.0 for a in ("SI", "FE"))
+    assert all(20.0 < 2 * math.pi * res[f"force.{a}"].wgc_hz < 30.0 for a in ("SI", "FE"))
 
 
 def test_analysis_flags_the_gains_the_rig_finds_unstable():
     K = np.diag(default_linear_stiffness())
-    g = load().with_gain("force", "SI", "ki", 1e-4).table[1, 2]
-    m = margins(loop(g, K[2], WN, ZETA, DT))
-    assert not m["stable"] and m["gain_margin"] < 1.0
+    gs = load().with_gain("force", "SI", "ki", 1e-4)
+    m = analyse_loop(axis_loop(gs, "force", "SI", K[2], ServoModel(WN, ZETA, DT)))
+    assert not m.stable and m.gain_margin < 1.0
