@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "protocols.cli_run",
     "protocols.cli_sph",
     "protocols.cli_tune",
+    "protocols.cli_sweep",
 )
 
 

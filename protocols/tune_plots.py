@@ -52,7 +52,8 @@ def heatmap(x, y, z, feasible, best, xlabel: str, ylabel: str, zlabel: str, path
     fail a criterion marked x, the best point starred. One swept gain: a line plot."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 5.5))
-    x, y, z = (np.asarray(v, dtype=float) for v in (x, y, z))
+    x, z = np.asarray(x, dtype=float), np.asarray(z, dtype=float)
+    y = None if y is None else np.asarray(y, dtype=float)
     ok = np.asarray(feasible, dtype=bool)
     if y is None or len(np.unique(y)) < 2:
         order = np.argsort(x)

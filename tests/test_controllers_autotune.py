@@ -1,0 +1,66 @@
+"""The auto-tuner (relay with integrator on the bench, phase-margin design) and the
+`tune` commands as a user runs them."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from protocols.autotune import auto_tune
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "protocols.cli", *args], capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_auto_tuner_reaches_its_phase_margin_on_the_linear_specimen():
+    res = auto_tune("fc", "SI", 60.0, specimen="linear", verify=False)
+    # the relay oscillates where the drive lags 90 deg (near the servo's 20 Hz) and the
+    # drive model then explains the measured phase
+    assert 15.0 < res.identification.wu_hz < 25.0
+    assert abs(res.identification.model_phase_error_deg) < 2.0
+    # the stiffness the relay identifies is the specimen's (constant) tangent
+    assert res.identification.stiffness == pytest.approx(res.tangent_stiffness, rel=0.02)
+    # on the true loop the tuned gains reach the margin asked for; 1 deg covers the
+    # 2 % stiffness error (the phase margin moves ~0.5 deg per % of loop gain here)
+    assert res.tuned_margins.pm_deg == pytest.approx(60.0, abs=1.0)
+    assert res.tuned_margins.stable and res.start_margins.pm_deg > 70.0
+
+
+def test_tune_auto_writes_gains_that_run_loads(tmp_path):
+    out = tmp_path / "tuned.toml"
+    r = cli("tune", "auto", "--setup", "fc", "--axis", "FE", "--specimen", "linear",
+            "--pm-deg", "55", "--out", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["tuned"]["margins"]["pm_deg"] == pytest.approx(55.0, abs=1.5)
+    # verification runs of the full SOP with the start and the tuned gains
+    assert d["start"]["run"]["exit_status"] == d["tuned"]["run"]["exit_status"] == "success"
+    assert "[force.FE]" in out.read_text() and "[force.SI]" not in out.read_text()
+    r = cli("run", "fc", "--specimen", "linear", "--speedup", "100", "--gains", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    assert abs(json.loads(r.stdout)["peak_force_n"] - 4000.0) < 2.0
+
+
+def test_tune_margins_json_keys_and_bode(tmp_path):
+    png = tmp_path / "bode.png"
+    r = cli("tune", "margins", "--setup", "fc", "--axis", "VL", "--specimen", "linear",
+            "--at-force-n", "1000", "--json", "--bode", str(png))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {"gm_db", "pm_deg", "wgc_hz", "wpc_hz", "bandwidth_hz", "overshoot_pct",
+            "settling_s"} <= set(d)
+    assert abs(d["at_force_n"] - 1000.0) < 3.0 and png.stat().st_size > 10_000
+    assert d["pm_deg"] > 60.0 and d["stable"]
+
+
+@pytest.mark.parametrize("args, flag", [
+    (["margins", "--setup", "fc", "--axis", "SI", "--at-force-n", "5000"], "--at-force-n"),
+    (["margins", "--setup", "fc", "--axis", "SI", "--bode", "x.pdf"], "--bode"),
+    (["auto", "--setup", "bsj", "--axis", "FE"], "--axis"),
+    (["auto", "--setup", "fc", "--axis", "SI", "--pm-deg", "95"], "--pm-deg"),
+])
+def test_tune_bad_input_exits_2_naming_the_flag(args, flag):
+    r = cli("tune", *args)
+    assert r.returncode == 2 and flag in r.stderr, r.stderr
