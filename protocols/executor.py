@@ -7,8 +7,11 @@ other processes and calls `on_done(TaskOutcome)` in this process as each one end
 so a caller can store results as they come (an interrupted run keeps them). `fn`
 must be importable by the workers (a module-level function) and `arg` picklable.
 
-- Local: a `concurrent.futures.ProcessPoolExecutor` of `workers` processes (spawned,
-  so a worker never inherits this process's threads or locks). A worker that dies
+- Local: a `concurrent.futures.ProcessPoolExecutor` of `workers` processes, forked
+  where the platform can (Linux: a worker inherits the imported modules and the
+  compiled numba kernels, so it starts in milliseconds, where a spawned one
+  re-imports everything: ~5 s idle, ~15 s on the shared 2-core machine), spawned
+  elsewhere. A worker that dies
   (killed, out of memory) breaks the pool: the pool is rebuilt and every task that
   had not finished is run again, up to `retries` more times; after that it is
   reported failed and the others go on.
@@ -85,7 +88,7 @@ def _run_local(fn, tasks, workers: int, retries: int, done) -> None:
 
     attempts = {key: 0 for key, _ in tasks}
     pending = list(tasks)
-    ctx = mp.get_context("spawn")
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     while pending:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx)
         futs = {}
@@ -141,7 +144,7 @@ def _run_dask(fn, tasks, address: str, retries: int, done, timeout_s: float) -> 
     try:
         futs = {client.submit(fn, arg, key=f"vivo-bench-{key}-{time.time_ns()}", pure=False,
                               retries=retries): key for key, arg in tasks}
-        for f in as_completed(futs):
+        for f in as_completed(list(futs), loop=client.loop):
             key = futs[f]
             try:
                 done(TaskOutcome(key, True, f.result(), where=address))

@@ -1,17 +1,22 @@
 """The auto-tuner (relay with integrator on the bench, phase-margin design) and the
 `tune` commands as a user runs them."""
 import json
-import subprocess
-import sys
+from types import SimpleNamespace
 
 import pytest
 
 from protocols.autotune import auto_tune
+from protocols.cli import main
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "protocols.cli", *args], capture_output=True,
-                          text=True, timeout=600)
+@pytest.fixture
+def cli(capsys):
+    """The CLI's main() in-process (as tests/test_protocols_cli.py): rc, stdout, stderr."""
+    def run(*args):
+        rc = main(list(args))
+        out = capsys.readouterr()
+        return SimpleNamespace(returncode=rc, stdout=out.out, stderr=out.err)
+    return run
 
 
 def test_auto_tuner_reaches_its_phase_margin_on_the_linear_specimen():
@@ -28,7 +33,7 @@ def test_auto_tuner_reaches_its_phase_margin_on_the_linear_specimen():
     assert res.tuned_margins.stable and res.start_margins.pm_deg > 70.0
 
 
-def test_tune_auto_writes_gains_that_run_loads(tmp_path):
+def test_tune_auto_writes_gains_that_run_loads(tmp_path, cli):
     out = tmp_path / "tuned.toml"
     r = cli("tune", "auto", "--setup", "fc", "--axis", "FE", "--specimen", "linear",
             "--pm-deg", "55", "--out", str(out), "--json")
@@ -43,7 +48,7 @@ def test_tune_auto_writes_gains_that_run_loads(tmp_path):
     assert abs(json.loads(r.stdout)["peak_force_n"] - 4000.0) < 2.0
 
 
-def test_tune_margins_json_keys_and_bode(tmp_path):
+def test_tune_margins_json_keys_and_bode(tmp_path, cli):
     png = tmp_path / "bode.png"
     r = cli("tune", "margins", "--setup", "fc", "--axis", "VL", "--specimen", "linear",
             "--at-force-n", "1000", "--json", "--bode", str(png))
@@ -61,6 +66,6 @@ def test_tune_margins_json_keys_and_bode(tmp_path):
     (["auto", "--setup", "bsj", "--axis", "FE"], "--axis"),
     (["auto", "--setup", "fc", "--axis", "SI", "--pm-deg", "95"], "--pm-deg"),
 ])
-def test_tune_bad_input_exits_2_naming_the_flag(args, flag):
+def test_tune_bad_input_exits_2_naming_the_flag(args, flag, cli):
     r = cli("tune", *args)
     assert r.returncode == 2 and flag in r.stderr, r.stderr
