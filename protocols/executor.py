@@ -90,7 +90,8 @@ def _run_local(fn, tasks, workers: int, retries: int, done) -> None:
     pending = list(tasks)
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     while pending:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx,
+                                   initializer=_worker_init)
         futs = {}
         try:
             for key, arg in pending:
@@ -130,6 +131,13 @@ def _run_local(fn, tasks, workers: int, retries: int, done) -> None:
                     remaining = set()
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the parent (which stops the run and keeps the results),
+    so an interrupt prints no traceback from them."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run_dask(fn, tasks, address: str, retries: int, done, timeout_s: float) -> None:
