@@ -4,9 +4,10 @@ The gain margin of the VL force loop (discrete loop model, linear specimen's tan
 after the pre-load) predicts the factor on the whole VL controller at which the loop
 goes unstable. The rig finds it with its oscillation detector in short SOP runs
 (linear specimen, the ramp to 100 N at 100x): bisection on the factor to 0.5 %.
-Tolerance 3 %: the detector needs the error to grow past 22.5 N within the run, so
-just above the boundary (growth of a fraction of a percent per period) it sees a
-limit cycle only once the servo's acceleration limit holds the amplitude.
+Tolerance 1.5 % (found: 0.1 %): three times the bisection's resolution; just above
+the boundary the oscillation grows by a fraction of a percent per period and the
+detector trips only once it passes 22.5 N and the servo's limits hold it in a
+limit cycle, so the observed boundary may sit slightly above the linear one.
 """
 from controllers.analysis import analyse_loop, axis_loop
 from controllers.gains import G_KD, G_KI, G_KP, GainSet, load
@@ -40,4 +41,4 @@ def test_gain_margin_predicts_where_the_rig_goes_unstable():
         else:
             lo = mid
     observed = (lo * hi) ** 0.5
-    assert abs(observed / predicted - 1.0) < 0.03, (observed, predicted)
+    assert abs(observed / predicted - 1.0) < 0.015, (observed, predicted)
