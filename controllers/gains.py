@@ -13,6 +13,7 @@ so a complete file reads exactly as it always did.
 """
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -121,9 +122,25 @@ def from_dict(data: dict, name: str = "", source: str = "", base: GainSet | None
 
 
 def load(path: str | Path | None = None) -> GainSet:
-    """A gain-set TOML file, or the shipped pre-calibrated set when `path` is None."""
+    """A gain-set TOML file, or the shipped pre-calibrated set when `path` is None.
+
+    A file may set only some axes (whole [mode.AXIS] tables); the others are taken
+    from the shipped set."""
     if path is None:
         text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
         return from_dict(tomllib.loads(text), SHIPPED, "shipped")
     p = Path(path)
     return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p), base=load(None))
+
+
+def to_toml(gs: GainSet, axes: list[tuple[str, str]] | None = None, comment: str = "") -> str:
+    """TOML text of a gain set; with `axes` [(mode, axis), ...] only those tables (a
+    partial file: `load` takes the other axes from the shipped set)."""
+    lines = [f"# {line}" for line in comment.splitlines()] + [f"name = {json.dumps(gs.name)}"]
+    d = gs.to_dict()
+    for mode in MODE_ORDER:
+        for ax in AXIS_ORDER:
+            if axes is not None and (mode, ax) not in axes:
+                continue
+            lines += ["", f"[{mode}.{ax}]"] + [f"{k} = {v!r}" for k, v in d[mode][ax].items()]
+    return "\n".join(lines) + "\n"

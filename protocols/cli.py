@@ -18,6 +18,8 @@ COMMAND_MODULES = (
     "protocols.cli_sph",
     "protocols.cli_gains",
     "protocols.cli_export",
+    "protocols.cli_tune",
+    "protocols.cli_sweep",
 )
 
 
