@@ -14,6 +14,7 @@ COMMAND_MODULES = (
     "protocols.cli_material",
     "protocols.cli_run",
     "protocols.cli_sph",
+    "protocols.cli_can",
 )
 
 

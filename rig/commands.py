@@ -9,6 +9,7 @@ CAN node later drive the same methods.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,21 @@ from rig.servo import AX_VLIG
 from rig.tick_loop import SETTLE_ALL
 from rig.waveform import Waveform, move
 from solver.factory import make as make_specimen
+
+
+@dataclass(frozen=True)
+class Readback:
+    """What a front-end reads of the rig at one instant (SI, rig axis order AP..IE):
+    `load` the load cell at the last tick (N, N.m), `pose` the encoder pose relative
+    to the reference (m, rad), `setpoint` each axis's setpoint in its mode's unit,
+    `modes` 0 displacement / 1 force."""
+    rig_time_s: float
+    load: np.ndarray
+    pose: np.ndarray
+    setpoint: np.ndarray
+    modes: np.ndarray
+    zeroed: bool
+    estopped: bool
 
 
 class RigCommands:
@@ -217,6 +233,12 @@ class RigCommands:
                 "cage_pose": dict(zip(AXES, m.cage_pose().tolist())),
                 "zeroed": m.zeroed, "estopped": m.estopped, "gains": m.gains.name,
                 "speedup": m.clock.speedup, "tick_s": m.clock.tick_s}
+
+    def readback(self) -> Readback:
+        """Copies of the present load, pose, setpoints and modes (read only)."""
+        m = self.m
+        return Readback(m.rig_time_s, m.load.copy(), m.pose_rel(), m.setpoint.copy(),
+                        m.modes().copy(), m.zeroed, m.estopped)
 
     @property
     def zeroed(self) -> bool:
