@@ -107,6 +107,7 @@ def _serve(args) -> int:
     from rig.canbus.bus import BusOptions, open_bus
     from rig.canbus.node import CanNode, NodeOptions
     from rig.commands import RigCommands
+    from rig.config import load_config
     from rig.errors import RigError
 
     opts = BusOptions(args.interface, args.channel, args.host, args.port, args.bitrate).validated()
@@ -117,6 +118,9 @@ def _serve(args) -> int:
         raise RigError("--duration-s", args.duration_s, "> 0 s")
     if args.out is not None:
         check_file("--out", args.out, args.overwrite, suffixes=(".h5", ".hdf5"))
+    node_opts = NodeOptions(telemetry_hz=args.telemetry_hz, watchdog_s=args.watchdog_s,
+                            unload_s=args.unload_s, preload_n=args.preload_n,
+                            bitrate=args.bitrate).validated(load_config().tick_s)
     gain0 = gainsets.load(args.gains)
     gain_sets = [gain0] + [gainsets.load(f) for f in args.gain_set]
     if len(gain_sets) > 16:
@@ -124,10 +128,6 @@ def _serve(args) -> int:
     rig = RigCommands.create(setup=args.setup, specimen=args.specimen, material=args.material,
                              gains=gain0, speedup=args.speedup)
     plan = SopSession(args.setup, preload_n=args.preload_n, sample=args.sample_id)
-    node_opts = NodeOptions(telemetry_hz=args.telemetry_hz, watchdog_s=args.watchdog_s,
-                            unload_s=args.unload_s, preload_n=args.preload_n,
-                            bitrate=args.bitrate)
-    node_opts.validated(rig.describe()["tick_s"])
     recorder = None
     if args.out is not None:
         prepare(args.out)
@@ -139,9 +139,9 @@ def _serve(args) -> int:
     def on_signal(signum, frame):
         node.request_stop(f"stopped by {signal.Signals(signum).name}")
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     # the control loop shares the interpreter with the bus threads: switch often
+    switch = sys.getswitchinterval()
     sys.setswitchinterval(0.001)
     where = (f"socketcand on {opts.host}:{bus.port}" if opts.interface == "socketcand"
              else f"{opts.interface} {opts.channel}")
@@ -156,6 +156,9 @@ def _serve(args) -> int:
         node.close("interrupted" if node.interrupted_plan else "completed")
         if recorder is not None:
             recorder.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        sys.setswitchinterval(switch)
     fig = node.figures()
     fig["reason"] = node.stop_reason
     if args.json:

@@ -35,6 +35,7 @@ class BenchClient:
         self.view = codec.TelemetryView()
         self.lock = threading.Lock()
         self.ignored = 0
+        self.lost = False
         self._open = True
         self._counter = 0
         self._rx = threading.Thread(target=self._read, daemon=True, name="bench-client-rx")
@@ -79,8 +80,12 @@ class BenchClient:
         while self._open:
             if self.heartbeat:
                 self._counter = (self._counter + 1) % 256
-                self.send(codec.encode("VB_ClientHeartbeat", {"ClientCounter": self._counter,
-                                                              "ClientId": self.client_id}))
+                try:
+                    self.send(codec.encode("VB_ClientHeartbeat", {
+                        "ClientCounter": self._counter, "ClientId": self.client_id}))
+                except (can.CanError, OSError):
+                    self.lost = True         # the node went away: no more heartbeats
+                    return
             time.sleep(HEARTBEAT_S)
 
     # ------------------------------------------------------------------ commands

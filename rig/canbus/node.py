@@ -116,6 +116,7 @@ class _Ramp:
 class _Samples:
     """Idle-chunk samples gathered before they go to the subscribers (one document
     per ~0.5 s, so a recorder is not flushed a hundred times a second)."""
+    key: tuple = ("", "")
     raw: list = field(default_factory=list)
     recorded: list = field(default_factory=list)
     modes: np.ndarray | None = None
@@ -164,35 +165,39 @@ class CanNode:
 
     # ------------------------------------------------------------------ documents
     def emit(self, name: str, doc: dict) -> None:
-        if name != "samples":
-            self._flush_samples()
+        """A document to the subscribers; samples are gathered first (see _Samples)."""
+        if name == "samples":
+            self._gather(doc)
+            return
+        self._flush_samples()
         for fn in self.subscribers:
             fn(name, doc)
+
+    def _gather(self, doc: dict) -> None:
+        if not self.subscribers:
+            return
+        s = self._samples
+        key = (doc["step"], doc["role"])
+        if s.raw and (s.key != key or not np.array_equal(s.modes, doc["modes"])):
+            self._flush_samples()
+            s = self._samples
+        s.key = key
+        s.raw.append(doc["raw"])
+        s.recorded.append(doc["recorded"])
+        s.modes = np.array(doc["modes"], copy=True)
+        s.rows += len(doc["raw"])
+        if s.rows * self.tick_s >= 0.5:
+            self._flush_samples()
 
     def _flush_samples(self) -> None:
         s = self._samples
         if not s.raw:
             return
-        doc = {"step": "can node", "role": "other", "raw": np.vstack(s.raw),
-               "recorded": np.vstack(s.recorded), "modes": s.modes,
-               "columns": None}
+        doc = {"step": s.key[0], "role": s.key[1], "raw": np.vstack(s.raw),
+               "recorded": np.vstack(s.recorded), "modes": s.modes}
         self._samples = _Samples()
         for fn in self.subscribers:
             fn("samples", doc)
-
-    def _record_idle(self, res: SegmentResult, modes: np.ndarray) -> None:
-        if not self.subscribers:
-            return
-        s = self._samples
-        if s.modes is not None and not np.array_equal(s.modes, modes):
-            self._flush_samples()
-            s = self._samples
-        s.raw.append(res.raw)
-        s.recorded.append(res.recorded)
-        s.modes = modes.copy()
-        s.rows += len(res.raw)
-        if s.rows * self.tick_s >= 0.5:
-            self._flush_samples()
 
     def _plan_doc(self, name: str, doc: dict) -> None:
         """Documents of the plan runner, passed on to the subscribers."""
@@ -309,7 +314,8 @@ class CanNode:
             self._refuse(f"ramp: {exc}")
             sp = rb.setpoint[0]
             res = self.rig.start_step("can node", {AXES[0]: move(sp, sp, (self.ticks - 1) * step)})
-        self._record_idle(res, rb.modes)
+        self.emit("samples", {"step": "can node", "role": "other", "raw": res.raw,
+                              "recorded": res.recorded, "modes": rb.modes})
         if res.exit_code not in (EXIT_DONE, EXIT_TIMEOUT):
             self._guard_exit(res)
         self._after_chunk(res, time.perf_counter() - t)
@@ -423,8 +429,10 @@ class CanNode:
         if now >= self._next_diag:
             self._next_diag = now + self.opts.diagnostics_s
             ov = self.pacer.overruns if self.pacer else 0
+            # the socketcand server's unparsable text counts with the malformed frames
+            text = getattr(self.bus, "counters", {}).get("malformed", 0)
             self._send(codec.encode("VB_Diagnostics", {
-                "BadFrames": self.c.malformed % 65536, "UnknownIds": self.c.unknown % 65536,
+                "BadFrames": (self.c.malformed + text) % 65536, "UnknownIds": self.c.unknown % 65536,
                 "OutOfRange": (self.c.out_of_range + self.c.refused) % 65536,
                 "Overruns": ov % 65536}))
 
