@@ -290,8 +290,22 @@ class CanNode:
             elif not self.watchdog_hold and "estop" not in self.events:
                 self.events.add("abort")
 
+    def _estopped_chunk(self) -> None:
+        """Emergency-stopped: the command API runs no rig time (the axes hold where
+        they stopped), so the schedule moves on with the wall clock while the node
+        reads the bus and repeats the held state's telemetry."""
+        self.pacer.t0 += self.chunk_s
+        deadline = self.pacer.due(self._rig_elapsed())
+        self._service_until(deadline)
+        empty = np.zeros((0, 25))
+        self._telemetry(SegmentResult("estopped", empty, empty, EXIT_DONE, -1, 0, 0.0),
+                        self.rig.readback())
+
     def _idle_chunk(self) -> None:
         rb = self.rig.readback()
+        if rb.estopped:
+            self._estopped_chunk()
+            return
         step = self.speedup * self.tick_s
         wfs = {}
         for a in range(6):

@@ -104,10 +104,20 @@ class _Client:
     def _write(self) -> None:
         try:
             while True:
-                line = self.out.get()
-                if line is None:
+                lines = [self.out.get()]
+                # one write for whatever is waiting (a telemetry cycle is 11 frames)
+                while lines[-1] is not None and len(lines) < 256:
+                    try:
+                        lines.append(self.out.get_nowait())
+                    except queue.Empty:
+                        break
+                done = lines[-1] is None
+                if done:
+                    lines.pop()
+                if lines:
+                    self.sock.sendall("".join(lines).encode("ascii"))
+                if done:
                     break
-                self.sock.sendall(line.encode("ascii"))
         except OSError:
             pass
         finally:
