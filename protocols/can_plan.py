@@ -75,6 +75,9 @@ class SopSession:
     def step(self) -> None:
         if self.state in ("none", "done"):
             self._open()
+        # a pause that has taken effect would stop the single step at once; the
+        # runner clears it only in resume(), which runs on to the end
+        self.engine._pause = False
         self.engine.step()
 
     def run(self) -> None:

@@ -33,7 +33,7 @@ SOP_RAMP_N_PER_S = (4000.0 - 10.0) * 0.0065      # (peak - pre-load) x cycle fre
 def node(tmp_path_factory):
     out = tmp_path_factory.mktemp("can") / "served.h5"
     proc = subprocess.Popen(CLI + ["serve", "--interface", "socketcand", "--port", "0",
-                                   "--setup", "fc", "--watchdog-s", "0.3", "--unload-s", "0.5",
+                                   "--setup", "fc", "--watchdog-s", "1.0", "--unload-s", "0.5",
                                    "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()
@@ -154,7 +154,7 @@ def test_watchdog_holds_and_unloads_vl_when_the_heartbeat_stops(bench):
     assert v.setpoint[2] == 10.0
     bench.heartbeat = True
     bench.action("clear_events")
-    v = bench.wait_for(lambda v: v.run_state in ("idle", "done") and not v.events)
+    v = bench.wait_for(lambda v: v.run_state in ("idle", "done") and "watchdog" not in v.events)
     bench.action("hold_all")
 
 

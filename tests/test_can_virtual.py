@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from controllers import gains as gainsets
+from protocols.can_plan import SopSession
 from rig.canbus.bus import BusOptions, open_bus
 from rig.canbus.client import BenchClient
 from rig.canbus.node import CanNode, NodeOptions
@@ -20,7 +21,7 @@ def served():
     g1 = g0.with_gain("force", "SI", "kp", 0.5 * g0.table[1, 2, 0])
     rig = RigCommands.create(setup="fc", gains=g0)
     node = CanNode(rig, open_bus(BusOptions("virtual", channel="vivo-bench-test")),
-                   NodeOptions(), gain_sets=[g0, g1])
+                   NodeOptions(), plan=SopSession("fc"), gain_sets=[g0, g1])
     node.start()
     th = threading.Thread(target=node.serve, daemon=True)
     th.start()
@@ -61,6 +62,23 @@ def test_gain_set_selection_and_an_unknown_set(served):
     bench.gains(7)                                      # the node has sets 0 and 1
     bench.wait_for(lambda v: node.c.refused >= 1)
     assert "GainSet" in node.c.last_refusal and bench.snapshot().state["GainSetActive"] == 1
+
+
+def test_plan_pause_stops_at_the_next_sop_step_and_step_goes_on(served):
+    node, bench, rig = served
+    bench.plan("run")
+    bench.wait_for(lambda v: v.run_state == "running" and v.state["SopStep"] == 4,
+                   timeout_s=10.0)                      # the pre-load segment is running
+    bench.plan("step")                                  # refused: a plan step is running
+    bench.plan("pause")
+    v = bench.wait_for(lambda v: v.run_state == "paused", timeout_s=10.0)
+    assert v.state["SopStep"] == 4 and abs(v.load[2] - 10.0) < 1.5   # pre-load done
+    assert node.c.refused == 1 and "plan step" in node.c.last_refusal
+    bench.plan("step")
+    v = bench.wait_for(lambda v: v.state["SopStep"] == 5 and v.run_state == "paused")
+    assert v.state["ForceModes"] == 0b111111            # FC: every axis in force control
+    bench.plan("stop")
+    bench.wait_for(lambda v: v.run_state == "done" and v.state["ForceModes"] == 0)
 
 
 def test_chunk_windows_cut_a_waveform_exactly():

@@ -20,7 +20,8 @@ later than an unpaced run).
 
 Safety:
 - watchdog: armed by the first client heartbeat (VB_ClientHeartbeat); when none
-  arrives for `watchdog_s`, a running plan is aborted, every axis holds its pose in
+  arrives for `watchdog_s` (counted while the node listens, so a stall of the
+  node's own process is not taken for a silent client), a running plan is aborted, every axis holds its pose in
   displacement control and, on a zeroed rig carrying more than the pre-load, VL
   goes to force control and ramps down to the pre-load over `unload_s`. The event
   is latched (state watchdog_hold, Events bit watchdog) and recorded; motion
@@ -148,6 +149,8 @@ class CanNode:
         self.watchdog_armed = False
         self.watchdog_hold = False
         self.last_heartbeat = 0.0
+        self._hb_age = 0.0               # listening time since the last client heartbeat
+        self._last_periodic: float | None = None
         self.running_plan = False
         self._plan_go: str | None = None
         self._step_stop = False
@@ -406,10 +409,14 @@ class CanNode:
     # ------------------------------------------------------------------ pacing
     def _after_chunk(self, res: SegmentResult, compute_s: float) -> None:
         rb = self.rig.readback()
-        before = self.pacer.overruns
+        before, resyncs = self.pacer.overruns, self.pacer.resyncs
         deadline = self.pacer.finished(rb.rig_time_s - self.rig_t0, compute_s)
         if self.pacer.overruns > before:
             self.events.add("overrun")
+        if self.pacer.resyncs > resyncs:
+            self._note(f"fell {1e3 * self.pacer.max_late_s:.0f} ms (at most) behind the wall "
+                       f"clock; the schedule moved on ({self.pacer.resyncs} times, "
+                       f"{self.pacer.overruns} overruns so far)")
         self._service_until(deadline)
         self._telemetry(res, self.rig.readback())
 
@@ -432,8 +439,13 @@ class CanNode:
                 return
 
     def _periodic(self, now: float) -> None:
-        if self.watchdog_armed and not self.watchdog_hold \
-                and now - self.last_heartbeat > self.opts.watchdog_s:
+        # the heartbeat's age grows only while the node listens: a stall of this
+        # process (a loaded machine) is not taken for a silent client; its frames
+        # are still waiting to be read
+        if self._last_periodic is not None:
+            self._hb_age += min(now - self._last_periodic, 2.0 * self.chunk_s)
+        self._last_periodic = now
+        if self.watchdog_armed and not self.watchdog_hold and self._hb_age > self.opts.watchdog_s:
             self._watchdog()
         if now >= self._next_hb:
             self._next_hb = now + self.opts.heartbeat_s
@@ -461,11 +473,14 @@ class CanNode:
     def _bus_error(self, what: str) -> None:
         self.c.bus_errors += 1
         self.events.add("bus_error")
+        self._note(f"bus error ({self.c.bus_errors} so far): {what}")
+
+    def _note(self, text: str) -> None:
+        """A line on stderr, at most one a second (the counters keep the rest)."""
         now = time.monotonic()
         if now - self._last_error_note >= 1.0:
             self._last_error_note = now
-            print(f"vivo-bench can: bus error ({self.c.bus_errors} so far): {what}",
-                  file=self.log)
+            print(f"vivo-bench can: {text}", file=self.log, flush=True)
 
     def _run_state(self) -> int:
         if self.rig.readback().estopped:
@@ -528,6 +543,7 @@ class CanNode:
 
     def _on_ClientHeartbeat(self, v: dict) -> None:
         self.last_heartbeat = time.perf_counter()
+        self._hb_age = 0.0
         self.watchdog_armed = True
 
     def _on_EStop(self, v: dict) -> None:
@@ -610,13 +626,13 @@ class CanNode:
             self.rig.hold_all()
 
     def _heartbeat_alive(self) -> bool:
-        return time.perf_counter() - self.last_heartbeat <= self.opts.watchdog_s
+        return self.watchdog_armed and self._hb_age <= self.opts.watchdog_s
 
     # ------------------------------------------------------------------ watchdog
     def _watchdog(self) -> None:
         """No client heartbeat: hold the pose and unload VL to the pre-load."""
         self.watchdog_hold = True
-        silent = time.perf_counter() - self.last_heartbeat
+        silent = self._hb_age
         if self.plan is not None and self.plan.state in ("running", "paused"):
             self.plan.abort("client heartbeat lost")
         self._step_stop = True
