@@ -414,8 +414,8 @@ class CanNode:
         if self.pacer.overruns > before:
             self.events.add("overrun")
         if self.pacer.resyncs > resyncs:
-            self._note(f"fell {1e3 * self.pacer.max_late_s:.0f} ms (at most) behind the wall "
-                       f"clock; the schedule moved on ({self.pacer.resyncs} times, "
+            self._note(f"fell {1e3 * self.pacer.last_late_s:.0f} ms behind the wall clock; "
+                       f"the schedule moved on ({self.pacer.resyncs} times, "
                        f"{self.pacer.overruns} overruns so far)")
         self._service_until(deadline)
         self._telemetry(res, self.rig.readback())

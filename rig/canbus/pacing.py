@@ -50,6 +50,7 @@ class Pacer:
     resyncs: int = 0
     chunks: int = 0
     max_late_s: float = 0.0
+    last_late_s: float = 0.0
     compute_s: float = 0.0
 
     def __post_init__(self):
@@ -64,6 +65,7 @@ class Pacer:
         self.compute_s += compute_s
         deadline = self.due(rig_elapsed_s)
         late = time.perf_counter() - deadline
+        self.last_late_s = late
         if late > 0.0:
             self.late_chunks += 1
             self.max_late_s = max(self.max_late_s, late)
@@ -81,4 +83,5 @@ class Pacer:
                 "late_chunks": self.late_chunks, "resyncs": self.resyncs,
                 "max_late_ms": 1e3 * self.max_late_s,
                 "mean_compute_ms": 1e3 * self.compute_s / self.chunks if self.chunks else 0.0,
+                "chunk_ms": 1e3 * self.period_s,
                 "rig_s": rig_elapsed_s, "wall_s": wall}
