@@ -52,6 +52,7 @@ from rig.commands import RigCommands
 from rig.errors import RigError
 from rig.event_monitor import (EXIT_DONE, EXIT_MONITOR, EXIT_NAMES, EXIT_STOP_REQUEST,
                                EXIT_TIMEOUT)
+from rig.layout import NREC, REC_LOAD, REC_POSE
 from rig.machine import SegmentResult
 from rig.waveform import Waveform, move
 
@@ -300,7 +301,7 @@ class CanNode:
         self.pacer.t0 += self.chunk_s
         deadline = self.pacer.due(self._rig_elapsed())
         self._service_until(deadline)
-        empty = np.zeros((0, 25))
+        empty = np.zeros((0, NREC))
         self._telemetry(SegmentResult("estopped", empty, empty, EXIT_DONE, -1, 0, 0.0),
                         self.rig.readback())
 
@@ -401,8 +402,8 @@ class CanNode:
 
     @staticmethod
     def _result(name, raws, recs, code, detail, ticks, t_start) -> SegmentResult:
-        raw = np.vstack(raws) if raws else np.zeros((0, 25))
-        rec = np.vstack(recs) if recs else np.zeros((0, 25))
+        raw = np.vstack(raws) if raws else np.zeros((0, NREC))
+        rec = np.vstack(recs) if recs else np.zeros((0, NREC))
         return SegmentResult(name, raw, rec, int(code), int(detail), ticks,
                              time.perf_counter() - t_start)
 
@@ -495,8 +496,8 @@ class CanNode:
 
     def _telemetry(self, res: SegmentResult, rb) -> None:
         row = res.recorded[-1] if len(res.recorded) else (res.raw[-1] if len(res.raw) else None)
-        load = rb.load if row is None else row[1:7]
-        pose = rb.pose if row is None else row[7:13]
+        load = rb.load if row is None else row[REC_LOAD:REC_LOAD + 6]
+        pose = rb.pose if row is None else row[REC_POSE:REC_POSE + 6]
         sop = self.plan.sop_number if self.plan is not None else 0
         state = {"RigTime": min(rb.rig_time_s, 4294967.0), "ForceModes": codec.force_mode_bits(rb.modes),
                  "Zeroed": int(rb.zeroed), "EStopped": int(rb.estopped),
