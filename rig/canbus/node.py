@@ -246,7 +246,7 @@ class CanNode:
         if self.pacer is None:
             self.start()
         while not self._stop.is_set():
-            if duration_s is not None and self._rig_elapsed() >= duration_s:
+            if duration_s is not None and self._rig_elapsed() >= duration_s - 0.5 * self.tick_s:
                 self.stop_reason = self.stop_reason or f"served {duration_s:g} s"
                 break
             go, self._plan_go = self._plan_go, None
