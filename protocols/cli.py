@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "protocols.cli_export",
     "protocols.cli_tune",
     "protocols.cli_sweep",
+    "protocols.cli_can",
 )
 
 
