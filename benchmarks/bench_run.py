@@ -22,10 +22,10 @@ def preload_and_ramp() -> tuple[float, float]:
     eng = RunEngine(rig)
     eng.open(fc(), {"plan": "fc"})
     t0 = time.perf_counter()
-    while eng.state != "done" and eng.msgs[eng.cursor].kwargs.get("name") != "return":
+    while eng.state != "done" and eng.next_step != "return":
         eng.step()
     wall = time.perf_counter() - t0
-    return wall, rig.m.rig_time_s
+    return wall, rig.rig_time_s
 
 
 def main(repeats: int = 5) -> None:

@@ -34,6 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"vivo-bench: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # outside a run (runs handle SIGINT themselves): one line, no traceback
+        from protocols.outcomes import EXIT_INTERRUPTED
+        print("vivo-bench: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,13 +1,14 @@
 """`vivo-bench run fc|bsj ...` and `vivo-bench compare ...`: run the SOP and print its summary.
 
 The CLI only parses, calls protocols.sop (which drives the rig command API) and
-prints. Exit status: 0 when the plan completed or an event monitor stopped it (the
-event is in the summary), 3 when the run aborted (e.g. unstable gains).
+prints. Exit status: protocols/outcomes.py (0 completed, 3 event stop, 4 aborted, 5
+interrupted by SIGINT / SIGTERM: one line on stderr, the file records it).
 """
 from __future__ import annotations
 
 import json
 import math
+import sys
 
 from solver.factory import SPECIMENS
 from solver.materials import FOAM_FAMILIES
@@ -67,12 +68,19 @@ def _kwargs(args) -> dict:
 
 
 def _status(summaries) -> int:
-    return 3 if any(s["exit_status"] == "aborted" for s in summaries) else 0
+    from protocols.outcomes import exit_code
+    summaries = list(summaries)
+    for s in summaries:
+        if s["exit_status"] == "interrupted":
+            print(f"vivo-bench: {s['setup']} run interrupted ({s['reason']}) at rig time "
+                  f"{s['sim_s']:.2f} s; the rig holds"
+                  + (f"; {s['out']} records it" if s.get("out") else ""), file=sys.stderr)
+    return exit_code([s["exit_status"] for s in summaries])
 
 
 def _run(args) -> int:
     from protocols.sop import run_sop
-    s = run_sop(args.setup, out=args.out, **_kwargs(args))
+    s = run_sop(args.setup, out=args.out, handle_signals=True, **_kwargs(args))
     print(json.dumps(s) if args.json else table({args.setup: s}))
     return _status([s])
 

@@ -1,4 +1,7 @@
-"""The SOP as plans: `fc` and `bsj` (source study section 5), generators of named steps.
+"""The SOP as plans: `fc` and `bsj` (source study section 5), composed from shared
+sub-plans (warm-up, fixture set-up, pre-load, control parameters, ramp, peak hold,
+return to start) that receive the runner's answers; the set-up enters only as data
+(SETUP_SPECS).
 
 Both run: warm-up/neutral (SOP 1), fixture set-up (2), specimen (3), rig settings:
 auto-zero, pre-load on VL in force control, set reference (4), gains (10) and
@@ -16,13 +19,15 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 from datetime import date
 
 from protocols import plan_stubs as ps
 from protocols.errors import PlanError
 from rig.axes import AXES, CAPACITY
 from rig.event_monitor import vl_hard_stop
-from rig.waveform import SOP_CYCLE_FREQUENCY_HZ, hold, move, ramp
+from rig.waveform import SOP_CYCLE_FREQUENCY_HZ, hold, move
+from rig.waveform import ramp as ramp_waveform
 
 SETUPS = ("fc", "bsj")
 OFF_AXES = ("AP", "ML", "AA", "FE", "IE")
@@ -64,70 +69,157 @@ def check_parameters(setup: str, peak_n: float, preload_n: float, cycle_hz: floa
         raise PlanError("sample_id", sid, "SB-<MMDD>-<NN>-<A|B>, e.g. SB-1213-02-B")
 
 
+@dataclass(frozen=True)
+class SetupSpec:
+    """What differs between the set-ups, as data (the SOP's steps 2 and 5)."""
+    name: str
+    mount: dict                  # fixture details of the mount message
+    coordinates: str | None      # coordinate switch set after mounting (None: keep)
+    off_axis_mode: str           # mode of AP, ML, AA, FE, IE during the ramp
+    off_axis_setpoint: float | None   # their setpoint (None: hold the present value)
+    fixture_text: str
+    control_text: str
+
+
+SETUP_SPECS = {
+    "fc": SetupSpec("fc", {"indenter_arm": "abduction"}, None, "force", 0.0,
+                    "FC indenter on the abduction arm (welded to the cage top); base plate up 20 mm",
+                    "all axes in force control (VL ramp, others zero load); ILC off, VL disabled"),
+    # the arm is jogged before the indenter goes on; the pose datum is set after it
+    "bsj": SetupSpec("bsj", {"flexion_arm_deg": BSJ_FLEXION_ARM_DEG}, "cartesian", "displacement",
+                     None, "Cartesian setting, flexion arm jogged to 110 deg, BSJ indenter on the "
+                     "flexion arm; base plate up 20 mm",
+                     "VL in force control, others in displacement control; ILC off, VL disabled"),
+}
+
+
+@dataclass(frozen=True)
+class SopParameters:
+    """The SOP's numbers (SI except where the name says): see `sop`."""
+    setup: str
+    peak_n: float = 4000.0
+    preload_n: float = 10.0
+    cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ
+    stop_mm: float = 9.0
+    gains: object = None
+    sample: str = ""
+    extra_monitors: tuple = ()
+
+
+class Plan:
+    """A re-iterable plan: each `iter()` starts a fresh generator, so the runner can
+    dry-run it whole against its checks before anything moves, then run it."""
+
+    def __init__(self, name: str, factory, *args, **kwargs):
+        self.name = name
+        self._factory, self._args, self._kwargs = factory, args, kwargs
+
+    def __iter__(self):
+        return self._factory(*self._args, **self._kwargs)
+
+
+# ------------------------------------------------------------------ shared sub-plans
+def warm_up():
+    """SOP 1: every axis to neutral, i.e. holding its pose in displacement control."""
+    yield from ps.step("warm-up", "1", "rig on, all controls to neutral (displacement hold)")
+    for ax in AXES:
+        yield from ps.set_mode(ax, "displacement")
+
+
+def fixture_setup(spec: SetupSpec, sid: str):
+    """SOP 2 and 3: mount the set-up's fixture, insert the specimen."""
+    yield from ps.step("fixture set-up", "2", spec.fixture_text)
+    yield from ps.mount(spec.name, sample_id=sid, **spec.mount)
+    if spec.coordinates is not None:
+        yield from ps.switch("coordinates", spec.coordinates)
+    yield from ps.step("specimen", "3", "foam/tube specimen inserted, implant centred with the jig")
+
+
+def pre_load(preload_n: float, gains=None):
+    """SOP 4 (and 10, the gains): auto-zero, VL pre-load in force control, reference."""
+    yield from ps.step("rig settings", "4", f"auto-zero, {preload_n:g} N pre-load on VL, "
+                                            "set reference")
+    yield from ps.gains(gains)
+    yield from ps.auto_zero()
+    yield from ps.set_mode("SI", "force", 0.0)
+    res = yield from ps.segment("pre-load", "preload", {"SI": move(0.0, preload_n, PRELOAD_RAMP_S)},
+                                PRELOAD_SETTLE, SETTLE_MAX_S)
+    yield from ps.set_reference()
+    yield from ps.snapshot("reference")
+    return res
+
+
+def control_parameters(spec: SetupSpec, monitors):
+    """SOP 5 and 9: the set-up's control modes, ILC and virtual ligaments off, monitors."""
+    yield from ps.step("control parameters", "5", spec.control_text)
+    yield from ps.switch("ilc", False)
+    yield from ps.switch("virtual_ligaments", False)
+    for ax in OFF_AXES:
+        yield from ps.set_mode(ax, spec.off_axis_mode, spec.off_axis_setpoint)
+    yield from ps.monitors(monitors)
+
+
+def ramp(preload_n: float, peak_n: float, cycle_hz: float):
+    """SOP 6: the linear VL ramp (one cycle); answers its SegmentOutcome."""
+    yield from ps.step("ramp", "6", f"linear ramp at {cycle_hz:g} Hz to {peak_n:g} N (one cycle, "
+                                    f"{1.0 / cycle_hz:.1f} s)")
+    return (yield from ps.segment("ramp", "ramp", {"SI": ramp_waveform(preload_n, peak_n,
+                                                                      cycle_hz)}))
+
+
+def peak_hold(peak_n: float):
+    """Hold the peak until VL settles (ours, see the module docstring), then snapshot."""
+    res = yield from ps.segment("peak hold", "peak", {"SI": hold(peak_n)}, PEAK_SETTLE,
+                                SETTLE_MAX_S)
+    yield from ps.snapshot("peak")
+    return res
+
+
+def return_to_start():
+    """SOP 13: every axis in displacement control back to its start position."""
+    yield from ps.step("return", "13", "all axes return to their start positions")
+    for ax in AXES:
+        yield from ps.set_mode(ax, "displacement")
+    res = yield from ps.segment("return", "return", {}, RETURN_SETTLE, SETTLE_MAX_S,
+                                to_start_s=RETURN_S)
+    yield from ps.snapshot("end")
+    return res
+
+
+def sop_plan(p: SopParameters):
+    """The SOP composed from the shared sub-plans; the set-up enters only as data.
+
+    When an `unload` monitor ends the ramp (the plan receives that outcome) the peak
+    hold is skipped and the rig returns to start."""
+    spec = SETUP_SPECS[p.setup]
+    yield from warm_up()
+    yield from fixture_setup(spec, p.sample)
+    yield from pre_load(p.preload_n, p.gains)
+    yield from control_parameters(spec, [vl_hard_stop(p.stop_mm * 1e-3), *p.extra_monitors])
+    res = yield from ramp(p.preload_n, p.peak_n, p.cycle_hz)
+    if res.completed:
+        yield from peak_hold(p.peak_n)
+    yield from return_to_start()
+
+
 def sop(setup: str, peak_n: float = 4000.0, preload_n: float = 10.0,
         cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0, gains=None,
-        sample: str | None = None, extra_monitors=()):
-    """The FC or BSJ standard operating procedure as a plan (generator of Msgs);
-    `extra_monitors` are armed with the SOP's VL hard stop."""
+        sample: str | None = None, extra_monitors=()) -> Plan:
+    """The FC or BSJ standard operating procedure as a re-iterable Plan; the
+    parameters are checked here (PlanError), `extra_monitors` are armed with the
+    SOP's VL hard stop."""
     sid = sample or sample_id()
     check_parameters(setup, peak_n, preload_n, cycle_hz, stop_mm, sid)
-    yield ps.step("warm-up", "1", "rig on, all controls to neutral (displacement hold)")
-    for ax in AXES:
-        yield ps.set_mode(ax, "displacement")
-    yield ps.step("fixture set-up", "2", _fixture_text(setup))
-    if setup == "bsj":
-        # the arm is jogged before the indenter goes on; the pose datum is set after it
-        yield ps.mount(setup, sample_id=sid, flexion_arm_deg=BSJ_FLEXION_ARM_DEG)
-    else:
-        yield ps.mount(setup, sample_id=sid, indenter_arm="abduction")
-    if setup == "bsj":
-        yield ps.switch("coordinates", "cartesian")
-    yield ps.step("specimen", "3", "foam/tube specimen inserted, implant centred with the jig")
-    yield ps.step("rig settings", "4", f"auto-zero, {preload_n:g} N pre-load on VL, set reference")
-    yield ps.gains(gains)
-    yield ps.auto_zero()
-    yield ps.set_mode("SI", "force", 0.0)
-    yield ps.segment("pre-load", "preload", {"SI": move(0.0, preload_n, PRELOAD_RAMP_S)},
-                     PRELOAD_SETTLE, SETTLE_MAX_S)
-    yield ps.set_reference()
-    yield ps.snapshot("reference")
-    yield ps.step("control parameters", "5", _control_text(setup))
-    yield ps.switch("ilc", False)
-    yield ps.switch("virtual_ligaments", False)
-    for ax in OFF_AXES:
-        yield ps.set_mode(ax, "force" if setup == "fc" else "displacement",
-                          0.0 if setup == "fc" else None)
-    yield ps.monitors([vl_hard_stop(stop_mm * 1e-3), *extra_monitors])
-    yield ps.step("ramp", "6", f"linear ramp at {cycle_hz:g} Hz to {peak_n:g} N (one cycle, "
-                               f"{1.0 / cycle_hz:.1f} s)")
-    yield ps.segment("ramp", "ramp", {"SI": ramp(preload_n, peak_n, cycle_hz)})
-    yield ps.segment("peak hold", "peak", {"SI": hold(peak_n)}, PEAK_SETTLE, SETTLE_MAX_S)
-    yield ps.snapshot("peak")
-    yield ps.step("return", "13", "all axes return to their start positions")
-    for ax in AXES:
-        yield ps.set_mode(ax, "displacement")
-    yield ps.segment("return", "return", {}, RETURN_SETTLE, SETTLE_MAX_S, to_start_s=RETURN_S)
-    yield ps.snapshot("end")
+    p = SopParameters(setup, peak_n, preload_n, cycle_hz, stop_mm, gains, sid,
+                      tuple(extra_monitors))
+    return Plan(setup, sop_plan, p)
 
 
-def _fixture_text(setup: str) -> str:
-    if setup == "fc":
-        return "FC indenter on the abduction arm (welded to the cage top); base plate up 20 mm"
-    return ("Cartesian setting, flexion arm jogged to 110 deg, BSJ indenter on the flexion arm; "
-            "base plate up 20 mm")
-
-
-def _control_text(setup: str) -> str:
-    if setup == "fc":
-        return "all axes in force control (VL ramp, others zero load); ILC off, VL disabled"
-    return "VL in force control, others in displacement control; ILC off, VL disabled"
-
-
-def fc(**kw):
+def fc(**kw) -> Plan:
     return sop("fc", **kw)
 
 
-def bsj(**kw):
+def bsj(**kw) -> Plan:
     return sop("bsj", **kw)
 
 

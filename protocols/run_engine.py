@@ -1,5 +1,6 @@
-"""The plan runner: executes a plan's messages against the rig commands and emits
-documents to subscribers (Bluesky-like).
+"""The plan runner: executes a plan's messages through a command registry against the
+rig commands, sends each answer back into the plan (`ret = yield msg`, as Bluesky's
+RunEngine does) and emits documents to subscribers.
 
 Documents, each `subscriber(name, doc)`:
 - `start`: uid, plan, setup, specimen, material, sample ID, gains, versions, config;
@@ -9,27 +10,47 @@ Documents, each `subscriber(name, doc)`:
   mode of each axis (0 displacement, 1 force; constant within a step);
 - `event`: an event monitor or guard fired (name, action, step, rig time, values);
 - `snapshot`: the specimen's state (cage pose, column fields);
-- `stop`: exit status (success | stopped | aborted) and reason.
+- `stop`: exit status (success | stopped | aborted | interrupted), reason, rig time.
+
+Commands: `RunEngine.commands` is the one table of command names; each entry has the
+function that executes it and the function that checks it (`Command`). A new
+command is one `register_command` call.
+
+Checks before anything moves: `open()` dry-runs a re-iterable plan (protocols.plans.
+Plan) whole against the check functions, which follow the rig's modes and auto-zero
+state and answer nominal outcomes (every segment completes): a force-controlled
+segment before an auto-zero, an unknown command, axis or mode is a PlanError and
+nothing has moved. The dry pass also gives the step names (`plan_steps`). A bare
+generator cannot be replayed: it is checked message by message as it is dispatched,
+each check before its message acts (so it is refused before the motion that would
+be wrong, not before earlier ones).
 
 Control: `run()` to the end; `step()` one SOP step at a time; `pause()` (from a
 subscriber or another thread) stops at the next step boundary, `resume()` goes on;
-`abort(reason)` holds the rig and stops. Before anything moves the whole plan is
-checked (PlanError): e.g. a force-controlled segment before an auto-zero.
+`abort(reason)` holds the rig and stops; `interrupt(reason)` (what the SIGINT /
+SIGTERM handlers of `interrupt_on_signals` call) ends the running segment at its
+next data chunk, holds the rig and stops with status "interrupted". `do(plan)` runs
+an interactive command (a jog, a mode change) between steps through the same
+registry.
 """
 from __future__ import annotations
 
+import contextlib
 import platform
+import signal
+import threading
 import time
 import uuid
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from protocols.errors import PlanError
-from protocols.plan_stubs import Msg
+from protocols.plan_stubs import Msg, SegmentOutcome
 from rig.axes import AXES, axis_index, mode_index
 from rig.commands import RigCommands
-from rig.event_monitor import (ACTIONS, EXIT_ACTION, EXIT_DONE, EXIT_MONITOR, EXIT_NAMES,
-                               EXIT_TIMEOUT)
+from rig.event_monitor import ACTIONS, EXIT_ACTION, EXIT_DONE, EXIT_MONITOR, EXIT_NAMES, EXIT_TIMEOUT
 from rig.tick_loop import NREC
 from rig.waveform import move
 
@@ -40,39 +61,104 @@ COLUMNS = (["time_s"] + [f"load_{c}" for c in ("Fx_n", "Fy_n", "Fz_n", "Mx_nm", 
 assert len(COLUMNS) == NREC
 
 
-def check_plan(msgs: list[Msg]) -> None:
-    """Refuse a plan before anything moves: unknown commands, axes or modes, and force
-    control before the load cell was auto-zeroed."""
-    known = {"step", "mount", "set_mode", "auto_zero", "set_reference", "set_monitors",
-             "set_gains", "set_switch", "segment", "snapshot"}
-    modes = ["displacement"] * 6
-    zeroed = False
-    for i, m in enumerate(msgs):
-        if m.command not in known:
-            raise PlanError(f"msg[{i}].command", m.command, " | ".join(sorted(known)))
-        if m.command == "set_mode":
-            modes[axis_index(m.kwargs["axis"])] = m.kwargs["mode"]
-            mode_index(m.kwargs["mode"])
-        elif m.command == "auto_zero":
-            zeroed = True
-        elif m.command == "segment" and "force" in modes and not zeroed:
-            raise PlanError("auto_zero", "missing", f"an auto-zero before the force-controlled "
-                            f"step {m.kwargs['name']!r}")
+@dataclass(frozen=True)
+class Command:
+    """One registry entry: `run(kwargs) -> answer` acts on the rig; `check(state,
+    kwargs) -> nominal answer` only validates (PlanError) and follows the state."""
+    run: Callable
+    check: Callable
+
+
+class PlanCheck:
+    """What the checks follow: each axis's mode and whether the load cell is zeroed."""
+
+    def __init__(self, modes=None, zeroed: bool = False):
+        self.modes = list(modes) if modes is not None else ["displacement"] * 6
+        self.zeroed = zeroed
+        self.steps: list[str] = []
+
+
+# ------------------------------------------------------------------ checks (dry answers)
+def _check_nothing(state: PlanCheck, k: dict):
+    return None
+
+
+def _check_step(state: PlanCheck, k: dict):
+    state.steps.append(k["name"])
+
+
+def _check_set_mode(state: PlanCheck, k: dict):
+    a, mode = axis_index(k["axis"]), k["mode"]
+    mode_index(mode)
+    if mode == "force" and not state.zeroed:
+        raise PlanError("auto_zero", "missing", f"an auto-zero before force control of {AXES[a]}")
+    state.modes[a] = mode
+    return k.get("setpoint") or 0.0
+
+
+def _check_auto_zero(state: PlanCheck, k: dict):
+    state.zeroed = True
+
+
+def _check_segment(state: PlanCheck, k: dict):
+    for ax in k["waveforms"]:
+        axis_index(ax)
+    if "force" in state.modes and not state.zeroed:
+        raise PlanError("auto_zero", "missing", f"an auto-zero before the force-controlled "
+                        f"step {k['name']!r}")
+    return SegmentOutcome(k["name"], "done", 0.0)
+
+
+def _check_jog(state: PlanCheck, k: dict):
+    a = axis_index(k["axis"])
+    if state.modes[a] != "displacement":
+        raise PlanError(f"mode.{AXES[a]}", state.modes[a], "displacement (to jog)")
+    return SegmentOutcome("jog", "done", 0.0)
+
+
+def _check_snapshot(state: PlanCheck, k: dict):
+    return {"label": k["label"], "cage_pose": [0.0] * 6}
 
 
 class RunEngine:
     def __init__(self, rig: RigCommands, subscribers=()):
         self.rig = rig
         self.subscribers = list(subscribers)
-        self.msgs: list[Msg] = []
-        self.cursor = 0
+        self.commands: dict[str, Command] = {
+            "step": Command(self._step, _check_step),
+            "mount": Command(self._mount, _check_nothing),
+            "set_mode": Command(self._set_mode, _check_set_mode),
+            "auto_zero": Command(lambda k: rig.auto_zero(), _check_auto_zero),
+            "set_reference": Command(lambda k: rig.set_reference(), _check_nothing),
+            "set_monitors": Command(lambda k: rig.set_monitors(k["monitors"]), _check_nothing),
+            "set_gains": Command(self._set_gains, _check_nothing),
+            "set_gain": Command(self._set_gain, _check_nothing),
+            "set_switch": Command(lambda k: rig.set_switch(k["name"], k["value"]), _check_nothing),
+            "segment": Command(self._segment, _check_segment),
+            "jog": Command(self._jog, _check_jog),
+            "snapshot": Command(self._snapshot, _check_snapshot),
+            "read": Command(lambda k: rig.status(), _check_nothing),
+        }
         self.state = "idle"
         self._pause = False
+        self._interrupt = ""
+        self._gen = None
+        self._answer = None
+        self._pending: Msg | None = None
+        self._check = PlanCheck()
+        self._lock = threading.Lock()
         self.exit_status = None
         self.reason = ""
         self.current_step = ""
+        self.plan_steps: list[str] = []
+        self.steps_done = 0
         self.unloaded = ""
         self.wall_s = 0.0
+        self.uid = ""
+
+    def register_command(self, name: str, run: Callable, check: Callable = _check_nothing) -> None:
+        """Add (or replace) a command: `run(kwargs) -> answer`, `check(PlanCheck, kwargs)`."""
+        self.commands[name] = Command(run, check)
 
     def subscribe(self, fn) -> None:
         self.subscribers.append(fn)
@@ -81,20 +167,48 @@ class RunEngine:
         for fn in self.subscribers:
             fn(name, doc)
 
+    @property
+    def next_step(self) -> str | None:
+        """The step the runner is paused in front of (None when not at a step)."""
+        p = self._pending
+        return p.kwargs["name"] if p is not None and p.command == "step" else None
+
+    def check(self, plan) -> PlanCheck:
+        """Dry-run a re-iterable plan against the checks (PlanError); nothing moves."""
+        state = PlanCheck()
+        gen, answer = iter(plan), None
+        while True:
+            try:
+                msg = _send(gen, answer)
+            except StopIteration:
+                return state
+            answer = self._checked(state, msg)
+
+    def _checked(self, state: PlanCheck, msg: Msg):
+        cmd = self.commands.get(msg.command)
+        if cmd is None:
+            raise PlanError("msg.command", msg.command, " | ".join(sorted(self.commands)))
+        return cmd.check(state, msg.kwargs)
+
     # ------------------------------------------------------------------ control
     def open(self, plan, metadata: dict | None = None) -> None:
-        """Take a plan (generator), check it whole, emit `start`."""
+        """Take a plan, check it (whole when re-iterable), emit `start`."""
         if self.state not in ("idle", "done"):
             raise PlanError("run engine", self.state, "idle (a run is in progress)")
-        msgs = list(plan)
-        check_plan(msgs)
-        self.msgs, self.cursor, self.exit_status, self.reason = msgs, 0, None, ""
-        self.unloaded = ""
+        replayable = not hasattr(plan, "__next__")
+        if replayable:
+            self.plan_steps = self.check(plan).steps
+        self._gen = iter(plan)
+        self._check = PlanCheck(self._mode_names(), self.rig.zeroed)
+        self._answer, self._pending = None, None
+        self.exit_status, self.reason, self.unloaded, self._interrupt = None, "", "", ""
+        self.steps_done = 0
         self.uid = uuid.uuid4().hex
         start = {"uid": self.uid, "time": time.time(), "versions": _versions()}
         start.update(metadata or {})
         start.update(self.rig.describe())
         start["material"] = self.rig.material
+        start["plan_steps"] = list(self.plan_steps)
         self.emit("start", start)
         self.state = "paused"
 
@@ -122,115 +236,207 @@ class RunEngine:
         self.rig.hold_all()
         self._finish("aborted", reason)
 
+    def interrupt(self, reason: str = "interrupted") -> None:
+        """Safe from a signal handler or another thread: the running segment ends at its
+        next data chunk; the runner then holds the rig and stops as "interrupted"."""
+        self._interrupt = reason or "interrupted"
+        if self.state == "running":
+            self.rig.request_stop()
+        elif self.state == "paused":
+            self._interrupted()
+
+    def do(self, plan):
+        """Run a short interactive plan (or one Msg) between steps through the same
+        registry and checks; returns the plan's return value. Emits documents."""
+        if self.state == "running":
+            raise PlanError("run engine", "running", "paused or idle (between steps)")
+        gen = iter([plan]) if isinstance(plan, Msg) else iter(plan)
+        state = PlanCheck(self._mode_names(), self.rig.zeroed)
+        answer, ret = None, None
+        while True:
+            try:
+                msg = _send(gen, answer)
+            except StopIteration as stop:
+                ret = stop.value
+                break
+            self._checked(state, msg)
+            answer = self.commands[msg.command].run(msg.kwargs)
+            ret = answer
+        return ret
+
     # ------------------------------------------------------------------ execution
+    def _mode_names(self) -> list[str]:
+        return ["force" if m else "displacement" for m in self.rig.modes()]
+
     def _advance(self, single_step: bool) -> str:
-        if self.state == "done":
+        if self.state in ("done", "idle"):
             return self.state
         self.state = "running"
         seen_step = False
         t0 = time.perf_counter()
         try:
-            while self.cursor < len(self.msgs) and self.state == "running":
-                msg = self.msgs[self.cursor]
+            while self.state == "running":
+                if self._interrupt:
+                    self._interrupted()
+                    break
+                msg = self._pending
+                if msg is None:
+                    try:
+                        msg = _send(self._gen, self._answer)
+                    except StopIteration:
+                        self._complete()
+                        break
+                    self._answer = None
                 if msg.command == "step":
-                    if (single_step and seen_step) or (self._pause and self.cursor > 0):
+                    if (single_step and seen_step) or (self._pause and self.steps_done > 0):
+                        self._pending = msg
                         self.state = "paused"
                         break
                     seen_step = True
-                self.cursor += 1
-                self._execute(msg)
+                self._pending = None
+                try:
+                    self._checked(self._check, msg)
+                    self._answer = self.commands[msg.command].run(msg.kwargs)
+                except BaseException as exc:
+                    if self.state != "done":
+                        self.rig.hold_all()
+                        self._finish("aborted", f"{msg.command}: {exc}")
+                    raise
         finally:
             self.wall_s += time.perf_counter() - t0
-        if self.state == "running" and self.cursor >= len(self.msgs):
-            if self.unloaded:
-                self._finish("stopped", self.unloaded)
-            else:
-                self._finish("success", "plan complete")
         return self.state
 
+    def _complete(self) -> None:
+        if self.unloaded:
+            self._finish("stopped", self.unloaded)
+        else:
+            self._finish("success", "plan complete")
+
+    def _interrupted(self) -> None:
+        self.rig.hold_all()
+        self._finish("interrupted", self._interrupt)
+
     def _finish(self, status: str, reason: str) -> None:
-        self.exit_status, self.reason, self.state = status, reason, "done"
+        with self._lock:
+            if self.state == "done" and self.exit_status is not None:
+                return
+            self.exit_status, self.reason, self.state = status, reason, "done"
+        if self._gen is not None and hasattr(self._gen, "close"):
+            self._gen.close()
         self.emit("stop", {"uid": self.uid, "exit_status": status, "reason": reason,
-                           "rig_time_s": self.rig.m.rig_time_s, "wall_s": self.wall_s})
+                           "rig_time_s": self.rig.rig_time_s, "wall_s": self.wall_s,
+                           "step": self.current_step})
 
-    def _execute(self, msg: Msg) -> None:
-        k = msg.kwargs
-        c = msg.command
-        if c == "step":
-            self.current_step = k["name"]
-            self.emit("step", dict(k, rig_time_s=self.rig.m.rig_time_s))
-        elif c == "mount":
-            self.emit("step", {"name": "mount", "sop": "2", "description": f"mounted {k['setup']}",
-                               "rig_time_s": self.rig.m.rig_time_s, **k})
-        elif c == "set_mode":
-            self.rig.set_mode(k["axis"], k["mode"], k["setpoint"])
-        elif c == "auto_zero":
-            self.rig.auto_zero()
-        elif c == "set_reference":
-            self.rig.set_reference()
-        elif c == "set_monitors":
-            self.rig.set_monitors(k["monitors"])
-        elif c == "set_gains":
-            if k["gains"] is not None:
-                self.rig.set_gains(k["gains"])
-        elif c == "set_switch":
-            self.rig.set_switch(k["name"], k["value"])
-        elif c == "snapshot":
-            self.emit("snapshot", dict(self.rig.specimen_snapshot(), label=k["label"],
-                                       rig_time_s=self.rig.m.rig_time_s))
-        elif c == "segment":
-            self._segment(k)
+    # ------------------------------------------------------------------ commands
+    def _step(self, k: dict) -> None:
+        self.current_step = k["name"]
+        self.steps_done += 1
+        self.emit("step", dict(k, rig_time_s=self.rig.rig_time_s))
 
-    def _segment(self, k: dict) -> None:
-        waveforms = dict(k["waveforms"])
-        if k.get("to_start_s"):
-            for a, ax in enumerate(AXES):
-                waveforms[ax] = move(self.rig.m.setpoint[a], 0.0, k["to_start_s"])
-        name, role = k["name"], k["role"]
+    def _mount(self, k: dict) -> None:
+        self.emit("step", {"name": "mount", "sop": "2", "description": f"mounted {k['setup']}",
+                           "rig_time_s": self.rig.rig_time_s, **k})
 
-        modes = self.rig.m.modes().copy()
+    def _set_mode(self, k: dict) -> float:
+        self.rig.set_mode(k["axis"], k["mode"], k["setpoint"])
+        return float(self.rig.setpoints()[axis_index(k["axis"])])
+
+    def _set_gains(self, k: dict) -> None:
+        if k["gains"] is not None:
+            self.rig.set_gains(k["gains"])
+
+    def _set_gain(self, k: dict) -> None:
+        for key, v in k["values"].items():
+            self.rig.set_gain(k["mode"], k["axis"], key, v)
+
+    def _snapshot(self, k: dict) -> dict:
+        doc = dict(self.rig.specimen_snapshot(), label=k["label"], rig_time_s=self.rig.rig_time_s)
+        self.emit("snapshot", doc)
+        return doc
+
+    def _chunk_emitter(self, name: str, role: str):
+        modes = self.rig.modes()
 
         def chunk(raw, recorded):
+            if self._interrupt:
+                self.rig.request_stop()      # a signal that came between two segments
             self.emit("samples", {"step": name, "role": role, "raw": raw, "recorded": recorded,
                                   "columns": COLUMNS, "modes": modes})
+        return chunk
 
-        res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"], chunk)
-        if res.exit_code == EXIT_DONE or self.state == "done":
-            return
-        self._event(res, name)
+    def _jog(self, k: dict) -> SegmentOutcome:
+        name = f"jog {AXES[axis_index(k['axis'])]}"
+        res = self.rig.jog(k["axis"], k["delta"], k["duration_s"], self._chunk_emitter(name, "jog"))
+        return self._outcome(res, name)
 
-    def _event(self, res, step_name: str) -> None:
+    def _segment(self, k: dict) -> SegmentOutcome:
+        waveforms = dict(k["waveforms"])
+        if k.get("to_start_s"):
+            sp = self.rig.setpoints()
+            for a, ax in enumerate(AXES):
+                waveforms[ax] = move(sp[a], 0.0, k["to_start_s"])
+        name, role = k["name"], k["role"]
+        res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"],
+                                  self._chunk_emitter(name, role))
+        return self._outcome(res, name)
+
+    def _outcome(self, res, step_name: str) -> SegmentOutcome:
         last = res.raw[-1] if len(res.raw) else np.zeros(NREC)
-        doc = {"name": EXIT_NAMES[res.exit_code], "step": step_name,
-               "rig_time_s": float(last[0]), "loads": last[1:7].tolist(),
-               "pose": last[7:13].tolist()}
+        t, load, pose = float(last[0]), tuple(last[1:7].tolist()), tuple(last[7:13].tolist())
+        if res.exit_code == EXIT_DONE or self.state == "done":
+            return SegmentOutcome(step_name, "done", t, load, pose)
+        if self._interrupt:
+            return SegmentOutcome(step_name, "interrupted", t, load, pose)
+        doc = {"name": EXIT_NAMES[res.exit_code], "step": step_name, "rig_time_s": t,
+               "loads": list(load), "pose": list(pose)}
         if res.exit_code == EXIT_TIMEOUT:
             doc.update(action="continue", detail="the settle condition was not met in time")
             self.emit("event", doc)
-            return
+            return SegmentOutcome(step_name, "settle_timeout", t, load, pose, doc)
         if res.exit_code == EXIT_MONITOR:
-            mon = self.rig.m.monitors[res.detail]
+            mon = self.rig.monitors()[res.detail]
             doc.update(name=mon.label, action=mon.action, channel=mon.channel)
         else:
             doc.update(action=EXIT_ACTION.get(res.exit_code, "abort"),
                        axis=AXES[res.detail] if 0 <= res.detail < 6 else None)
         self.emit("event", doc)
         self.rig.hold_all()
-        if doc["action"] == "unload" and not self.unloaded:
-            # return to start without the monitors (one that fired would fire again)
-            self.unloaded = f"{doc['name']} in step {step_name!r}: unloaded, returned to start"
+        if doc["action"] == "unload":
+            # the plan returns to start; without the monitors (one that fired would fire again)
+            if not self.unloaded:
+                self.unloaded = f"{doc['name']} in step {step_name!r}: unloaded, returned to start"
             self.rig.set_monitors([])
-            self.cursor = self._index_of_step("return")
-        elif doc["action"] == ACTIONS[0]:
+            return SegmentOutcome(step_name, "unload", t, load, pose, doc)
+        if doc["action"] == ACTIONS[0]:
             self._finish("stopped", f"{doc['name']} in step {step_name!r}: stop and hold")
-        else:
-            self._finish("aborted", f"{doc['name']} in step {step_name!r}")
+            return SegmentOutcome(step_name, "stopped", t, load, pose, doc)
+        self._finish("aborted", f"{doc['name']} in step {step_name!r}")
+        return SegmentOutcome(step_name, "aborted", t, load, pose, doc)
 
-    def _index_of_step(self, name: str) -> int:
-        for i, m in enumerate(self.msgs):
-            if m.command == "step" and m.kwargs["name"] == name:
-                return i
-        return len(self.msgs)
+
+def _send(gen, answer):
+    """Next message of a plan: generators receive the answer, plain iterators do not."""
+    if answer is not None and hasattr(gen, "send"):
+        return gen.send(answer)
+    return next(gen)
+
+
+@contextlib.contextmanager
+def interrupt_on_signals(engine: RunEngine, signals=(signal.SIGINT, signal.SIGTERM)):
+    """For the duration of a run: SIGINT / SIGTERM interrupt the engine (no
+    KeyboardInterrupt); the previous handlers come back afterwards. Main thread only."""
+    previous = {}
+
+    def handler(signum, frame):
+        engine.interrupt(f"{signal.Signals(signum).name} received")
+
+    for s in signals:
+        previous[s] = signal.signal(s, handler)
+    try:
+        yield engine
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 def _versions() -> dict:

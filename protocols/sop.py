@@ -9,6 +9,7 @@ on the same specimen and material.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -27,9 +28,13 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
             tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
             sample: str | None = None, subscribers=(), rig_options: dict | None = None,
-            engine_hook=None, coordinates: str | None = None, extra_monitors=()) -> dict:
-    """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py)."""
-    from protocols.run_engine import RunEngine
+            engine_hook=None, coordinates: str | None = None, extra_monitors=(),
+            handle_signals: bool = False) -> dict:
+    """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py).
+
+    `handle_signals` (front-ends in the main thread): SIGINT / SIGTERM during the run
+    interrupt it (the rig holds, the file records "interrupted"), no traceback."""
+    from protocols.run_engine import RunEngine, interrupt_on_signals
     if setup not in PLANS:
         raise PlanError("setup", setup, " | ".join(PLANS))
     sid = sample or sample_id()
@@ -47,15 +52,16 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,
                         sample=sid, extra_monitors=extra_monitors)
     t0 = time.perf_counter()
+    guard = interrupt_on_signals(engine) if handle_signals else contextlib.nullcontext()
     try:
-        engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})
+        with guard:
+            engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})
     finally:
         if recorder is not None:
             recorder.close()
     wall = time.perf_counter() - t0
-    spec = rig.m.specimen
     ref = col.snapshots.get("reference", {}).get("cage_pose")
-    weak_side = spec.weak_side
+    weak_side = rig.weak_side
     summary = {"setup": setup, "specimen": specimen, "material": material}
     summary.update(summarize(col, weak_side, None if ref is None else np.asarray(ref)))
     peak = col.snapshots.get("peak", {}).get("cage_pose")
@@ -64,11 +70,11 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
         summary["coordinates"] = rig.coordinates
         summary["cage_angles_deg"] = dict(zip(("AA", "FE", "IE"), np.degrees(
             to_setting(rel, rig.coordinates)[3:]).tolist()))
-    sim = rig.m.rig_time_s
-    summary.update(exit_status=engine.exit_status, sim_s=sim, wall_s=wall,
+    sim = rig.rig_time_s
+    summary.update(exit_status=engine.exit_status, reason=engine.reason, sim_s=sim, wall_s=wall,
                    realtime_factor=sim / wall if wall > 0 else float("inf"),
                    out=None if out is None else str(out), sample_id=sid,
-                   speedup=rig.m.clock.speedup, tick_s=rig.m.clock.tick_s)
+                   speedup=rig.speedup, tick_s=rig.tick_s)
     return summary
 
 

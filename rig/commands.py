@@ -89,9 +89,10 @@ class RigCommands:
         self.m.setpoint[a] = self._check_setpoint(a, int(self.m.modes()[a]), value)
         self.log.append(("set_setpoint", AXES[a], value))
 
-    def jog(self, axis: str, delta: float, duration_s: float = 1.0) -> SegmentResult:
+    def jog(self, axis: str, delta: float, duration_s: float = 1.0, on_chunk=None) -> SegmentResult:
         """Move one displacement-controlled axis by `delta` (m or rad) over duration_s
-        (waveform time), then wait until it is within 10 encoder counts (0.05 s)."""
+        (waveform time), then wait until it is within 10 encoder counts (0.05 s);
+        `on_chunk(raw, recorded)` streams the data as in start_step."""
         a = axis_index(axis)
         self._guard()
         if self.m.modes()[a] != DISPLACEMENT:
@@ -100,7 +101,7 @@ class RigCommands:
         end = self._check_setpoint(a, DISPLACEMENT, start + float(delta))
         self.log.append(("jog", AXES[a], delta))
         settle = (a, 10.0 * self.m.config.encoder[a], 0.05)
-        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0)
+        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0, on_chunk)
 
     def move_pose(self, pose, duration_s: float = 1.0, setting: str | None = None) -> SegmentResult:
         """Move every axis (all in displacement control) to `pose` relative to the
@@ -221,6 +222,61 @@ class RigCommands:
     @property
     def zeroed(self) -> bool:
         return self.m.zeroed
+
+    # read-only views for the runner and front-ends (no front-end reaches into `m`)
+    @property
+    def rig_time_s(self) -> float:
+        return self.m.rig_time_s
+
+    @property
+    def tick_s(self) -> float:
+        return self.m.clock.tick_s
+
+    @property
+    def speedup(self) -> float:
+        return self.m.clock.speedup
+
+    @property
+    def weak_side(self) -> int:
+        """+1 or -1: the sign of FE rotation towards the weaker foam."""
+        return self.m.specimen.weak_side
+
+    @property
+    def gains(self) -> GainSet:
+        return self.m.gains
+
+    def modes(self) -> np.ndarray:
+        """Control mode per axis (0 displacement, 1 force), a copy."""
+        return self.m.modes().copy()
+
+    def setpoints(self) -> np.ndarray:
+        """Setpoint per axis in its mode's SI unit (m, rad / N, N.m), a copy."""
+        return self.m.setpoint.copy()
+
+    def travel(self) -> np.ndarray:
+        """+/- travel per axis about the fixture datum (m, rad)."""
+        return np.asarray(self.m.config.travel, float).copy()
+
+    def monitors(self) -> list[Monitor]:
+        """The armed event monitors (the built-in guards are always armed as well)."""
+        return list(self.m.monitors)
+
+    def axis_status(self) -> list[dict]:
+        """Per axis: name, mode, setpoint (mode's SI unit), position relative to the
+        reference (m, rad) and load (N, N.m)."""
+        modes, pose = self.m.modes(), self.m.pose_rel()
+        return [{"axis": ax, "mode": MODES[modes[a]], "setpoint": float(self.m.setpoint[a]),
+                 "position": float(pose[a]), "load": float(self.m.load[a])}
+                for a, ax in enumerate(AXES)]
+
+    def loop_margins(self, gains: GainSet | None = None) -> dict:
+        """Linear margins of every axis loop (controllers/analysis.py) for `gains`
+        (default: the rig's) against the specimen's present tangent stiffness: the
+        one place a front-end asks whether a gain set is stable."""
+        from controllers.analysis import analyse
+        k = np.abs(np.diag(self.m.specimen.tangent()))
+        c = self.m.config
+        return analyse(gains or self.m.gains, k, c.wn_rad_s, c.damping, self.m.clock.tick_s)
 
     def specimen_snapshot(self) -> dict:
         st = self.m.specimen.state()

@@ -53,11 +53,11 @@ def test_step_pause_resume():
     docs_pause = lambda n, d: eng.pause() if n == "step" and d["name"] == "control parameters" else None
     eng.subscribe(docs_pause)
     assert eng.resume() == "paused"
-    assert eng.msgs[eng.cursor].kwargs["name"] == "ramp"
-    t = eng.rig.m.rig_time_s
+    assert eng.next_step == "ramp"
+    t = eng.rig.rig_time_s
     assert t < 5.0                                     # pre-load only, no ramp yet
     assert eng.resume() == "done" and eng.exit_status == "success"
-    assert eng.rig.m.rig_time_s > t + 1.0
+    assert eng.rig.rig_time_s > t + 1.0
 
 
 def test_abort_during_a_step_holds_the_rig_and_stops():
@@ -73,17 +73,31 @@ def test_abort_during_a_step_holds_the_rig_and_stops():
     eng.run(fc())
     assert eng.exit_status == "aborted" and docs.items[-1][1]["reason"] == "operator abort"
     # the ramp ended at the first data chunk (5 s of rig time), all axes now held
-    assert eng.rig.m.rig_time_s == pytest.approx(hit[0], abs=1e-9)
-    assert (eng.rig.m.modes() == 0).all()
+    assert eng.rig.rig_time_s == pytest.approx(hit[0], abs=1e-9)
+    assert (eng.rig.modes() == 0).all()
 
 
 def test_a_plan_without_auto_zero_is_refused_before_anything_moves():
-    eng, _ = engine()
-    plan = [ps.set_mode("SI", "force", 0.0),
-            ps.segment("pre-load", "preload", {"SI": move(0.0, 10.0, 1.0)})]
+    eng, docs = engine()
+    plan = [ps.Msg("set_mode", {"axis": "SI", "mode": "force", "setpoint": 0.0}),
+            ps.Msg("segment", {"name": "pre-load", "role": "preload",
+                               "waveforms": {"SI": move(0.0, 10.0, 1.0)}, "settle": None,
+                               "settle_max_s": 0.0})]
     with pytest.raises(PlanError) as exc:
-        eng.run(iter(plan))
-    assert exc.value.field == "auto_zero" and eng.rig.m.rig_time_s == 0.0
+        eng.run(plan)                                  # a list: dry-run whole
+    assert exc.value.field == "auto_zero" and eng.rig.rig_time_s == 0.0
+    assert docs.items == []                            # refused before the start document
+    eng2, docs2 = engine()
+
+    def late():                                        # a generator: checked at dispatch
+        yield from ps.segment("move", "other", {"SI": move(0.0, 1e-4, 0.5)})
+        yield from ps.set_mode("AP", "force", 0.0)
+        yield from ps.segment("bad", "other", {})
+    with pytest.raises(PlanError):
+        eng2.run(late())
+    # refused before the second segment: only the first moved, then the rig holds
+    assert eng2.exit_status == "aborted" and eng2.rig.rig_time_s < 2.0
+    assert (eng2.rig.modes() == 0).all()
 
 
 @pytest.mark.parametrize("kw, field", [({"preload_n": 5000.0}, "preload_n"),
@@ -145,3 +159,43 @@ def test_an_unload_monitor_ends_the_ramp_and_returns_to_start():
     final = [d for n, d in col.items if n == "samples"][-1]["raw"][-1]
     # back at the reference pose: at most the 10 N pre-load remains (+1 N for noise)
     assert np.abs(final[7:13]).max() < 1e-5 and final[3] < 11.0
+
+
+def test_interrupt_mid_ramp_holds_the_rig_and_stops_as_interrupted():
+    eng, docs = engine(speedup=1.0)
+
+    def interrupt_in_ramp(name, doc):
+        if name == "samples" and doc["role"] == "ramp":
+            eng.interrupt("SIGINT received")
+
+    eng.subscribe(interrupt_in_ramp)
+    assert eng.run(fc()) == "done" and eng.exit_status == "interrupted"
+    stop = docs.items[-1][1]
+    assert docs.items[-1][0] == "stop" and stop["reason"] == "SIGINT received"
+    assert stop["step"] == "ramp" and stop["rig_time_s"] == eng.rig.rig_time_s
+    assert (eng.rig.modes() == 0).all()                 # every axis holds its pose
+    assert "return" not in docs.names("step")
+
+
+def test_plans_receive_answers_and_the_dry_pass_names_the_steps():
+    eng, docs = engine()
+    seen = {}
+
+    def probe():
+        yield from ps.step("probe", "-", "answers")
+        seen["read"] = yield from ps.read()
+        yield from ps.auto_zero()
+        seen["sp"] = yield from ps.set_mode("SI", "force", 5.0)
+        seen["res"] = yield from ps.segment("touch", "other", {"SI": move(5.0, 10.0, 0.5)},
+                                            ("SI", 1.0, 0.2), 20.0)
+        seen["snap"] = yield from ps.snapshot("after")
+
+    from protocols.plans import Plan
+    eng.run(Plan("probe", probe))
+    assert eng.plan_steps == ["probe"] and eng.exit_status == "success"
+    assert seen["read"]["zeroed"] is False and seen["sp"] == 5.0
+    assert seen["res"].status == "done" and seen["res"].load[2] == pytest.approx(10.0, abs=3.0)
+    assert seen["snap"]["label"] == "after" and len(seen["snap"]["cage_pose"]) == 6
+    assert eng.check(fc()).steps == [
+        "warm-up", "fixture set-up", "specimen", "rig settings", "control parameters", "ramp",
+        "return"]
