@@ -8,6 +8,7 @@ order). Errors name the field, the value and the allowed range (GainError).
 """
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -116,3 +117,15 @@ def load(path: str | Path | None = None) -> GainSet:
         return from_dict(tomllib.loads(text), SHIPPED, "shipped")
     p = Path(path)
     return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p))
+
+
+def to_toml(gs: GainSet) -> str:
+    """The gain set as the TOML text `load` reads back (every key written out)."""
+    d = gs.to_dict()
+    lines = [f"# gain set {gs.name!r}, written by vivo-bench; units as in {SHIPPED_FILE}",
+             f"name = {json.dumps(d['name'])}"]
+    for mode in MODE_ORDER:
+        for ax in AXIS_ORDER:
+            lines.append(f"\n[{mode}.{ax}]")
+            lines += [f"{k} = {v!r}" for k, v in d[mode][ax].items()]
+    return "\n".join(lines) + "\n"

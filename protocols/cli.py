@@ -13,6 +13,7 @@ import sys
 COMMAND_MODULES = (
     "protocols.cli_material",
     "protocols.cli_run",
+    "protocols.console",
     "protocols.cli_sph",
 )
 

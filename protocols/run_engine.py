@@ -97,6 +97,10 @@ def _check_set_mode(state: PlanCheck, k: dict):
 
 
 def _check_auto_zero(state: PlanCheck, k: dict):
+    if "force" in state.modes:
+        raise PlanError("auto_zero", "an axis in force control",
+                        "every axis in displacement control (zeroing would drop the load "
+                        "the rig is holding)")
     state.zeroed = True
 
 
@@ -208,6 +212,7 @@ class RunEngine:
         start.update(metadata or {})
         start.update(self.rig.describe())
         start["material"] = self.rig.material
+        start["weak_side"] = self.rig.weak_side
         start["plan_steps"] = list(self.plan_steps)
         self.emit("start", start)
         self.state = "paused"

@@ -98,7 +98,7 @@ class RigCommands:
         if self.m.modes()[a] != DISPLACEMENT:
             raise RigError(f"mode.{AXES[a]}", MODES[self.m.modes()[a]], "displacement (to jog)")
         start = self.m.setpoint[a]
-        end = self._check_setpoint(a, DISPLACEMENT, start + float(delta))
+        end = self._check_setpoint(a, DISPLACEMENT, float(start) + float(delta))
         self.log.append(("jog", AXES[a], delta))
         settle = (a, 10.0 * self.m.config.encoder[a], 0.05)
         return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0, on_chunk)
