@@ -37,6 +37,7 @@ from protocols.recording import HDF5Recorder
 from protocols.run_engine import RunEngine
 from rig.axes import AXES, ROTATIONAL, axis_index
 from rig.commands import RigCommands
+from rig.tracker import Tracker
 
 PROMPT = "vivo> "
 #: A loop whose gain margin is below this (or unstable) asks for confirmation.
@@ -70,6 +71,7 @@ class Console:
         self.col = Collector()
         subs = [self.col, self._on_doc] + ([self.recorder] if self.recorder else [])
         self.engine = RunEngine(self.rig, subs)
+        self.engine.subscribe(Tracker(self.engine.emit))
         self.sid = sample or sample_id()
         self.engine.open(PLANS[setup](sample=self.sid),
                          {"plan": setup, "sample_id": self.sid, "specimen_name": specimen,

@@ -78,6 +78,8 @@ class HDF5Recorder:
         elif name == "snapshot":
             self._append("snapshots", np.array([to_json(doc)], dtype=object))
             self._append("snapshot_cage_pose", np.asarray(doc["cage_pose"], float)[None, :])
+        elif name in ("tracker", "digitised"):
+            _append_tracker(self, name, doc)
         elif name == "stop":
             self._append("status", np.array([to_json(doc)], dtype=object))
             self.f.flush()
@@ -107,6 +109,7 @@ class HDF5Recorder:
                                       chunks=(64, 7))
         modes.attrs["columns"] = ["time_s"] + [f"mode_{a}" for a in AXES]
         modes.attrs["codes"] = "0 displacement, 1 force"
+        _create_tracker(self.f)
         self.f.swmr_mode = True
         self.f.flush()
 
@@ -121,6 +124,30 @@ class HDF5Recorder:
             self.f.close()
             self.f = None
             _ACTIVE.discard(str(self.path))
+
+
+def _create_tracker(f: h5py.File) -> None:
+    """`tracker/frames` (k, 15): NDI-like frames (rig/tracker.py FRAME_COLUMNS);
+    `tracker/digitised_mm` (3, 3): foam points A, B, D in the Apple1 frame (mm).
+    Created up front (SWMR files cannot add datasets later), empty without a tracker."""
+    from rig.tracker import FRAME_COLUMNS
+    g = f.create_group("tracker")
+    fr = g.create_dataset("frames", shape=(0, len(FRAME_COLUMNS)), maxshape=(None, len(FRAME_COLUMNS)),
+                          dtype=np.float64, chunks=(600, len(FRAME_COLUMNS)))
+    fr.attrs["columns"] = FRAME_COLUMNS
+    fr.attrs["units"] = "s; visible flag (0 = dropped frame, NaN pose); rotation vector deg; mm"
+    fr.attrs["frame"] = "each tool in the camera frame"
+    pts = g.create_dataset("digitised_mm", shape=(0, 3), maxshape=(None, 3), dtype=np.float64,
+                           chunks=(3, 3))
+    pts.attrs["rows"] = ["A", "B", "D"]
+    pts.attrs["units"] = "mm, Apple1 frame"
+
+
+def _append_tracker(rec: "HDF5Recorder", name: str, doc: dict) -> None:
+    if name == "tracker":
+        rec._append("tracker/frames", np.asarray(doc["frames"], np.float64))
+    else:
+        rec._append("tracker/digitised_mm", np.asarray(doc["points_mm"], np.float64))
 
 
 def open_run(path: str | Path) -> h5py.File:

@@ -20,6 +20,7 @@ from protocols.errors import PlanError
 from protocols.recording import HDF5Recorder
 from rig.commands import RigCommands
 from rig.coordinates import to_setting
+from rig.tracker import Tracker
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 
 
@@ -47,6 +48,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     col = Collector()
     subs = [col] + ([recorder] if recorder else []) + list(subscribers)
     engine = RunEngine(rig, subs)
+    engine.subscribe(Tracker(engine.emit))          # SOP 11-12: the optical trackers
     if engine_hook is not None:
         engine_hook(engine)
     plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,
