@@ -18,7 +18,7 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 install: $(VENV)/.installed
 
 run: install
-	$(BIN)/vivo-bench compare
+	$(BIN)/vivo-bench compare --out $(OUTDIR)/compare --overwrite
 
 test: install
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)

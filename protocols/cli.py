@@ -14,6 +14,7 @@ COMMAND_MODULES = (
     "protocols.cli_material",
     "protocols.cli_run",
     "protocols.console",
+    "protocols.cli_analysis",
     "protocols.cli_sph",
 )
 

@@ -54,8 +54,9 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
     q = sub.add_parser("compare", help="run FC and BSJ on the same specimen, side by side")
     _common(q)
-    q.add_argument("--out", default=None, metavar="PREFIX",
-                   help="record both runs to PREFIX-fc.h5 and PREFIX-bsj.h5")
+    q.add_argument("--out", default=None, metavar="DIR",
+                   help="write both runs (fc.h5, bsj.h5), the figures, summary.csv and "
+                        "report.html into this folder")
     q.set_defaults(func=_compare)
 
 
@@ -86,9 +87,18 @@ def _run(args) -> int:
 
 
 def _compare(args) -> int:
+    from protocols import report
+    from protocols.outputs import check_folder, prepare_folder
     from protocols.sop import compare
-    res = compare(out=args.out, **_kwargs(args))
+    if args.out is not None:
+        check_folder("--out", args.out, report.REPORT_FILES, args.overwrite)
+        prepare_folder(args.out)
+    res = compare(out=args.out, handle_signals=True, **_kwargs(args))
+    if args.out is not None and all(s["exit_status"] != "interrupted" for s in res.values()):
+        written = report.write_report(args.out, res)
     print(json.dumps(res) if args.json else table(res))
+    if args.out is not None and not args.json:
+        print(f"wrote {args.out}: " + ", ".join(p.name for p in written.values()))
     return _status(res.values())
 
 

@@ -80,17 +80,37 @@ def curves_from_file(path, source: str = "auto") -> RunCurves:
     return c
 
 
+def on_force_grid(c: RunCurves, force_grid_n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(axial_mm, rotation_deg) of a run's loading branch (up to its peak force)
+    interpolated onto a force grid (N): the abscissa two runs are compared on."""
+    k = int(np.argmax(c.force_n)) + 1
+    f = np.maximum.accumulate(c.force_n[:k])
+    rising = np.concatenate([[True], np.diff(f) > 0])
+    f = f[rising]
+    return (np.interp(force_grid_n, f, c.axial_mm[:k][rising]),
+            np.interp(force_grid_n, f, c.rotation_deg[:k][rising]))
+
+
+@dataclass
+class Figure:
+    """What a figure shows: its file and, per panel, the axis labels and the lines
+    {legend label: (x, y)} as plotted."""
+    path: Path
+    panels: dict
+
+
 def plot_subsidence(curves: list[RunCurves], path, which: str = "both",
-                    title: str = "") -> Path:
+                    title: str = "") -> Figure:
     """Axial and/or rotational subsidence vs axial force, one line per run, to a PNG.
 
     which: axial | rotation | both (two panels side by side)."""
     panels = {"axial": ("axial_mm", "Axial subsidence (mm)"),
-              "rotation": ("rotation_deg", "Rotational subsidence (deg, + towards 20 PCF)")}
+              "rotation": ("rotation_deg", "Rotational subsidence (deg)")}
     keys = list(panels) if which == "both" else [which]
     path = Path(path)
     fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.6), constrained_layout=True,
                              squeeze=False)
+    shown = {}
     for ax, key in zip(axes[0], keys):
         field, ylabel = panels[key]
         for c in curves:
@@ -104,8 +124,11 @@ def plot_subsidence(curves: list[RunCurves], path, which: str = "both",
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0.0)
         ax.legend(fontsize=8, frameon=False)
+        shown[key] = {"xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+                      "lines": {ln.get_label(): ln.get_xydata() for ln in ax.get_lines()}}
     src = sorted({c.source for c in curves})
-    fig.suptitle(title or f"Subsidence vs axial force (from the {' / '.join(src)})", fontsize=10)
+    fig.suptitle(title or f"Subsidence vs axial force (from the {' / '.join(src)}; rotation "
+                          "positive towards the weaker foam)", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path
+    return Figure(path, shown)

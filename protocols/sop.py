@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -57,7 +58,9 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     guard = interrupt_on_signals(engine) if handle_signals else contextlib.nullcontext()
     try:
         with guard:
-            engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})
+            engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen,
+                              "peak_n": peak_n, "preload_n": preload_n, "cycle_hz": cycle_hz,
+                              "stop_mm": stop_mm})
     finally:
         if recorder is not None:
             recorder.close()
@@ -81,10 +84,15 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
 
 
 def compare(**kw) -> dict[str, dict]:
-    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary}."""
+    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary}.
+
+    `out`: a folder; the runs are recorded to out/fc.h5 and out/bsj.h5 (the report,
+    protocols/report.py, goes beside them). An interrupted run ends the comparison."""
     out = kw.pop("out", None)
     res = {}
     for setup in ("fc", "bsj"):
-        path = None if out is None else f"{out}-{setup}.h5"
+        path = None if out is None else Path(out) / f"{setup}.h5"
         res[setup] = run_sop(setup, out=path, **kw)
+        if res[setup]["exit_status"] == "interrupted":
+            break
     return res

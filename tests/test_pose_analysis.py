@@ -107,3 +107,16 @@ def test_a_run_records_the_tracker_and_its_subsidence_agrees_with_the_cage_pose(
     k = np.argmax(cage.force_n)
     assert cage.axial_mm[k] == pytest.approx(s["axial_subsidence_mm"], abs=1e-9)
     assert tracker.axial_mm[k] == pytest.approx(s["axial_subsidence_mm"], abs=0.2)
+
+
+def test_tracker_settings_are_validated(tmp_path):
+    from rig.errors import RigError
+    from rig.tracker import load_tracker_config
+    assert load_tracker_config().frame_rate_hz == 60.0
+    p = tmp_path / "t.toml"
+    p.write_text("frame_rate_hz = 0.0\n")
+    with pytest.raises(RigError, match="tracker.frame_rate_hz"):
+        load_tracker_config(p)
+    p.write_text("fps = 60\n")
+    with pytest.raises(RigError, match="tracker.fps"):
+        load_tracker_config(p)
