@@ -17,12 +17,16 @@ A refused action says why and changes nothing. A gain the linear analysis
 (RigCommands.loop_margins) calls unstable asks for confirmation (the next input
 line: y to apply). Quitting before the SOP ends aborts the run ("operator quit"):
 the rig holds, the file gets its stop document and is closed, and the console says
-so. Exit status: protocols/outcomes.py of the run's stop status.
+so. SIGINT / SIGTERM interrupt the run (status "interrupted", exit 5) and end the
+session; Ctrl-C at the terminal prompt only clears the line. Exit status:
+protocols/outcomes.py of the run's stop status.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import shlex
+import signal
 import sys
 import threading
 import time
@@ -53,6 +57,10 @@ def _load_edge(a: int, v: float) -> str:
     return f"{v:.3f} N.m" if ROTATIONAL[a] else f"{v:.2f} N"
 
 
+class _Interrupted(Exception):
+    """SIGINT / SIGTERM while the console waits for input."""
+
+
 class Console:
     """One console session: a rig, a recorder, a runner with the SOP opened."""
 
@@ -63,7 +71,9 @@ class Console:
         self.setup = setup
         self.stdin = stdin or sys.stdin
         self.tty = bool(getattr(self.stdin, "isatty", lambda: False)())
-        self.out = RichConsole(file=stdout or sys.stdout, highlight=False,
+        # file None: rich writes to the sys.stdout of the moment, so at a terminal
+        # prompt_toolkit's patch_stdout keeps background output above the prompt
+        self.out = RichConsole(file=stdout, highlight=False,
                                force_terminal=None if self.tty else False, width=100)
         self.rig = RigCommands.create(setup=setup, specimen=specimen, material=material,
                                       speedup=speedup)
@@ -81,6 +91,7 @@ class Console:
         self._worker: threading.Thread | None = None
         self._events: list[dict] = []
         self._error: BaseException | None = None
+        self._in_step = False
         self.plots = 0
         self.commands = {
             "next": (self.cmd_next, "next [STEP]: run the next SOP step"),
@@ -189,7 +200,11 @@ class Console:
             self._worker = threading.Thread(target=self._run_engine, args=(single,), daemon=True)
             self._worker.start()
         else:
-            self._run_engine(single)
+            self._in_step = True
+            try:
+                self._run_engine(single)
+            finally:
+                self._in_step = False
 
     def _between_steps(self) -> bool:
         if self.running:
@@ -198,7 +213,11 @@ class Console:
         return True
 
     def _do(self, plan) -> object:
-        return self.engine.do(plan)
+        self._in_step = True
+        try:
+            return self.engine.do(plan)
+        finally:
+            self._in_step = False
 
     # ------------------------------------------------------------------ commands
     def cmd_next(self, args) -> None:
@@ -334,6 +353,7 @@ class Console:
     def cmd_quit(self, args) -> None:
         k, n, name = self._step_label()
         if self.engine.state != "done":
+            # a running step ends at its next data chunk; its thread holds the rig
             self.engine.abort(f"operator quit the console before step {k}/{n}: {name}")
             if self._worker is not None:
                 self._worker.join()
@@ -373,19 +393,54 @@ class Console:
         except ValueError as exc:          # RigError, PlanError, GainError: nothing changed
             self.refuse(str(exc))
 
+    def _on_signal(self, signum, frame) -> None:
+        """SIGINT / SIGTERM: interrupt the run (the rig holds, the file records it); a
+        step running in this thread ends at its next data chunk, input waits end now."""
+        self.engine.interrupt(f"{signal.Signals(signum).name} received")
+        if not self._in_step:
+            raise _Interrupted()
+
+    def _interrupted(self) -> int:
+        if self._worker is not None:
+            self._worker.join()
+        self.say(f"interrupted ({self.engine.reason}): the rig holds every axis in "
+                 "displacement control")
+        if self.recorder is not None:
+            self.recorder.close()
+            self.say(f"{self.recorder.path} closed (status {self.engine.exit_status})")
+        return STATUS_EXIT[self.engine.exit_status]
+
     def loop(self) -> int:
+        """Read and run commands until quit, end of input or a signal; the exit status."""
         if self.tty:
             from prompt_toolkit import PromptSession
             from prompt_toolkit.history import FileHistory
             self._session = PromptSession(history=FileHistory(str(Path.home() / ".vivo_bench_history")))
         self.say(f"vivo-bench console: {self.setup.upper()} SOP, {len(self.engine.plan_steps)} "
                  f"steps ({', '.join(self.engine.plan_steps)}); help lists the commands")
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        guard = contextlib.nullcontext()
+        if self.tty:
+            from prompt_toolkit.patch_stdout import patch_stdout
+            guard = patch_stdout(raw=True)
+        try:
+            with guard:
+                return self._commands()
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
+
+    def _commands(self) -> int:
         try:
             while True:
                 line = self.read_line()
                 if line is None:
                     self.cmd_quit([])
                 self.handle(line)
+                if self.engine.exit_status == "interrupted":
+                    return self._interrupted()
+        except _Interrupted:
+            return self._interrupted()
         except SystemExit as done:
             return int(done.code)
 

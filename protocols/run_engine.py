@@ -27,11 +27,12 @@ be wrong, not before earlier ones).
 
 Control: `run()` to the end; `step()` one SOP step at a time; `pause()` (from a
 subscriber or another thread) stops at the next step boundary, `resume()` goes on;
-`abort(reason)` holds the rig and stops; `interrupt(reason)` (what the SIGINT /
-SIGTERM handlers of `interrupt_on_signals` call) ends the running segment at its
-next data chunk, holds the rig and stops with status "interrupted". `do(plan)` runs
-an interactive command (a jog, a mode change) between steps through the same
-registry.
+`abort(reason)` and `interrupt(reason)` (what the SIGINT / SIGTERM handlers of
+`interrupt_on_signals` call) end the running segment at its next data chunk; the
+thread running it then holds the rig (every axis in displacement control at its
+present pose) and stops with status "aborted" or "interrupted" (at once when nothing
+runs). `do(plan)` runs an interactive command (a jog, a mode change) between steps
+through the same registry.
 """
 from __future__ import annotations
 
@@ -145,7 +146,8 @@ class RunEngine:
         }
         self.state = "idle"
         self._pause = False
-        self._interrupt = ""
+        self._stop: tuple[str, str] | None = None     # (status, reason) requested
+        self._busy = False
         self._gen = None
         self._answer = None
         self._pending: Msg | None = None
@@ -205,7 +207,7 @@ class RunEngine:
         self._gen = iter(plan)
         self._check = PlanCheck(self._mode_names(), self.rig.zeroed)
         self._answer, self._pending = None, None
-        self.exit_status, self.reason, self.unloaded, self._interrupt = None, "", "", ""
+        self.exit_status, self.reason, self.unloaded, self._stop = None, "", "", None
         self.steps_done = 0
         self.uid = uuid.uuid4().hex
         start = {"uid": self.uid, "time": time.time(), "versions": _versions()}
@@ -234,21 +236,28 @@ class RunEngine:
         return self.resume()
 
     def abort(self, reason: str = "aborted by request") -> None:
-        """Stop now: a running step ends at its next data chunk, the rig holds its pose."""
-        if self.state in ("done", "idle"):
-            return
-        self.rig.request_stop()
-        self.rig.hold_all()
-        self._finish("aborted", reason)
+        """Stop: a running step ends at its next data chunk, then the rig holds its pose
+        and the run stops as "aborted" (at once when nothing runs)."""
+        self._request_stop("aborted", reason)
 
     def interrupt(self, reason: str = "interrupted") -> None:
-        """Safe from a signal handler or another thread: the running segment ends at its
-        next data chunk; the runner then holds the rig and stops as "interrupted"."""
-        self._interrupt = reason or "interrupted"
-        if self.state == "running":
-            self.rig.request_stop()
-        elif self.state == "paused":
-            self._interrupted()
+        """As abort, with status "interrupted" (what the SIGINT / SIGTERM handlers call).
+        Safe from a signal handler or another thread: it only flags and requests."""
+        self._request_stop("interrupted", reason or "interrupted")
+
+    def _request_stop(self, status: str, reason: str) -> None:
+        if self.state in ("done", "idle"):
+            return
+        if self._stop is None:
+            self._stop = (status, reason)
+        if self.state == "running" or self._busy:
+            self.rig.request_stop()      # the thread running the step holds and finishes
+        else:
+            self._stopped()
+
+    def _stopped(self) -> None:
+        self.rig.hold_all()
+        self._finish(*self._stop)
 
     def do(self, plan):
         """Run a short interactive plan (or one Msg) between steps through the same
@@ -258,15 +267,21 @@ class RunEngine:
         gen = iter([plan]) if isinstance(plan, Msg) else iter(plan)
         state = PlanCheck(self._mode_names(), self.rig.zeroed)
         answer, ret = None, None
-        while True:
-            try:
-                msg = _send(gen, answer)
-            except StopIteration as stop:
-                ret = stop.value
-                break
-            self._checked(state, msg)
-            answer = self.commands[msg.command].run(msg.kwargs)
-            ret = answer
+        self._busy = True
+        try:
+            while self._stop is None:
+                try:
+                    msg = _send(gen, answer)
+                except StopIteration as stop:
+                    ret = stop.value
+                    break
+                self._checked(state, msg)
+                answer = self.commands[msg.command].run(msg.kwargs)
+                ret = answer
+        finally:
+            self._busy = False
+        if self._stop is not None and self.state == "paused":
+            self._stopped()
         return ret
 
     # ------------------------------------------------------------------ execution
@@ -281,8 +296,8 @@ class RunEngine:
         t0 = time.perf_counter()
         try:
             while self.state == "running":
-                if self._interrupt:
-                    self._interrupted()
+                if self._stop is not None:
+                    self._stopped()
                     break
                 msg = self._pending
                 if msg is None:
@@ -316,10 +331,6 @@ class RunEngine:
             self._finish("stopped", self.unloaded)
         else:
             self._finish("success", "plan complete")
-
-    def _interrupted(self) -> None:
-        self.rig.hold_all()
-        self._finish("interrupted", self._interrupt)
 
     def _finish(self, status: str, reason: str) -> None:
         with self._lock:
@@ -363,8 +374,8 @@ class RunEngine:
         modes = self.rig.modes()
 
         def chunk(raw, recorded):
-            if self._interrupt:
-                self.rig.request_stop()      # a signal that came between two segments
+            if self._stop is not None:
+                self.rig.request_stop()      # a stop requested between two segments
             self.emit("samples", {"step": name, "role": role, "raw": raw, "recorded": recorded,
                                   "columns": COLUMNS, "modes": modes})
         return chunk
@@ -390,8 +401,8 @@ class RunEngine:
         t, load, pose = float(last[0]), tuple(last[1:7].tolist()), tuple(last[7:13].tolist())
         if res.exit_code == EXIT_DONE or self.state == "done":
             return SegmentOutcome(step_name, "done", t, load, pose)
-        if self._interrupt:
-            return SegmentOutcome(step_name, "interrupted", t, load, pose)
+        if self._stop is not None:
+            return SegmentOutcome(step_name, self._stop[0], t, load, pose)
         doc = {"name": EXIT_NAMES[res.exit_code], "step": step_name, "rig_time_s": t,
                "loads": list(load), "pose": list(pose)}
         if res.exit_code == EXIT_TIMEOUT:

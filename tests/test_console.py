@@ -77,3 +77,103 @@ def test_realtime_paces_rig_time_to_the_wall_clock(tmp_path):
     # two 1 s jogs plus their settling: at least 2 s of rig time, hence of wall time
     t = float(p.stdout.split("rig time ")[-1].split(" s")[0])
     assert t >= 2.0 and wall >= t
+
+
+def test_a_signal_mid_ramp_interrupts_the_console_run(tmp_path):
+    import signal
+    import time
+    from protocols.outcomes import EXIT_INTERRUPTED
+    out = tmp_path / "c.h5"
+    p = subprocess.Popen([sys.executable, "-m", "protocols.cli", "console", "fc", "--speedup",
+                          "0.25", "--out", str(out)], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdin.write("next\n" * 6)
+    p.stdin.flush()
+    t0 = time.monotonic()
+    names = []
+    while "ramp" not in names and p.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.1)
+        try:
+            with open_run(out) as f:
+                names = [d["name"] for d in documents(f, "steps")]
+        except (OSError, KeyError):
+            pass
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == EXIT_INTERRUPTED, stdout + stderr
+    assert "Traceback" not in stderr
+    assert "interrupted (SIGINT received): the rig holds" in stdout
+    with open_run(out) as f:
+        st = run_status(f)
+    assert st["exit_status"] == "interrupted" and st["step"] == "ramp"
+
+
+def test_at_a_terminal_run_goes_on_in_the_background_and_pause_holds_at_a_step(tmp_path):
+    import io
+    import time
+    from protocols.console import Console
+    con = Console("fc", out=tmp_path / "t.h5", speedup=1.0, stdout=io.StringIO())
+    con.tty = True                          # what a terminal session does, minus the prompt
+    con.handle("run")
+    t0 = time.monotonic()
+    while con.engine.current_step != "ramp" and time.monotonic() - t0 < 60:
+        time.sleep(0.01)
+    con.handle("status")                    # answered while the ramp runs
+    con.handle("jog SI 0.1")                # refused while a step runs
+    con.handle("pause")
+    con._worker.join(timeout=120)
+    text = con.out.file.getvalue()
+    assert "pausing at the next step boundary" in text
+    assert "refused: a step is running" in text
+    assert con.engine.state == "paused" and con.engine.next_step == "return"
+    con.handle("resume")
+    con._worker.join(timeout=120)
+    assert con.engine.exit_status == "success"
+    con.recorder.close()
+
+
+@pytest.mark.skipif(__import__("shutil").which("tmux") is None, reason="tmux not installed")
+def test_at_a_real_terminal_with_tmux(tmp_path):
+    """The prompt_toolkit console as a person uses it: tmux types, capture-pane reads."""
+    import time
+    out = tmp_path / "tty.h5"
+    name = f"vivo{id(out)}"
+    cmd = (f"cd {tmp_path} && {sys.executable} -m protocols.cli console bsj --speedup 20 "
+           f"--out {out}; echo EXIT=$? > {tmp_path / 'rc'}")
+    subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "120", "-y", "50", cmd],
+                   check=True, env={**__import__("os").environ, "HOME": str(tmp_path)})
+
+    def screen():
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", name], capture_output=True,
+                              text=True).stdout
+
+    def wait_for(text, timeout=120):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            s = screen()
+            if text in s:
+                return s
+            time.sleep(0.2)
+        raise AssertionError(f"{text!r} not on screen:\n{screen()}")
+
+    last_screen = [""]
+    try:
+        wait_for("vivo>")
+        for k in range(1, 8):
+            subprocess.run(["tmux", "send-keys", "-t", name, "next", "Enter"], check=True)
+            last_screen[0] = wait_for(f"step {k}/7")
+        subprocess.run(["tmux", "send-keys", "-t", name, "quit", "Enter"], check=True)
+        t0 = time.monotonic()
+        while not (tmp_path / "rc").exists() and time.monotonic() - t0 < 60:
+            time.sleep(0.2)
+        assert (tmp_path / "rc").read_text().strip() == "EXIT=0"
+    finally:
+        subprocess.run(["tmux", "kill-session", "-t", name], capture_output=True)
+    with open_run(out) as f:
+        assert run_status(f)["exit_status"] == "success"
+    # history (prompt_toolkit keeps one of repeated entries)
+    hist = [ln for ln in (tmp_path / ".vivo_bench_history").read_text().splitlines()
+            if ln.startswith("+")]
+    assert hist == ["+next", "+quit"]
+    # background output stays above the prompt: each step heading on its own line
+    assert "vivo> step" not in last_screen[0] and "nextstep" not in last_screen[0]
