@@ -94,10 +94,12 @@ def _compare(args) -> int:
         check_folder("--out", args.out, report.REPORT_FILES, args.overwrite)
         prepare_folder(args.out)
     res = compare(out=args.out, handle_signals=True, **_kwargs(args))
-    if args.out is not None and all(s["exit_status"] != "interrupted" for s in res.values()):
+    written = {}
+    if args.out is not None and set(res) == {"fc", "bsj"} and all(
+            s["exit_status"] != "interrupted" for s in res.values()):
         written = report.write_report(args.out, res)
     print(json.dumps(res) if args.json else table(res))
-    if args.out is not None and not args.json:
+    if written and not args.json:
         print(f"wrote {args.out}: " + ", ".join(p.name for p in written.values()))
     return _status(res.values())
 

@@ -50,3 +50,20 @@ def test_a_signal_mid_ramp_interrupts_the_run_and_the_file_records_it(tmp_path, 
     # stopped short of the 4 kN peak
     assert raw[:, 3].max() < 3900.0
     assert modes.shape[0] > 0
+
+
+def test_an_interrupted_compare_stops_before_bsj_and_writes_no_report(tmp_path):
+    d = tmp_path / "cmp"
+    p = subprocess.Popen([sys.executable, "-m", "protocols.cli", "compare", "--speedup", "0.25",
+                          "--out", str(d)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    t0 = time.monotonic()
+    while "ramp" not in _steps(d / "fc.h5") and p.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    _, stderr = p.communicate(timeout=60)
+    assert p.returncode == EXIT_INTERRUPTED and "Traceback" not in stderr
+    assert "fc run interrupted (SIGINT received)" in stderr
+    with open_run(d / "fc.h5") as f:
+        assert run_status(f)["exit_status"] == "interrupted"
+    assert sorted(x.name for x in d.iterdir()) == ["fc.h5"]
