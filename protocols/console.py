@@ -105,7 +105,7 @@ class Console:
                                       "gains in its present mode"),
             "zero": (self.cmd_zero, "zero: auto-zero the load cell"),
             "plot": (self.cmd_plot, "plot [FILE.png]: the curves so far to a PNG"),
-            "save": (self.cmd_save, "save [FILE.toml]: the present gains to TOML"),
+            "save": (self.cmd_save, "save [FILE.toml] [--overwrite]: the present gains to TOML"),
             "help": (self.cmd_help, "help: this list"),
             "quit": (self.cmd_quit, "quit: end the session (mid-run: abort, hold, close)"),
         }
@@ -334,6 +334,8 @@ class Console:
         self.plots += 1
         stem = Path(self.recorder.path).with_suffix("") if self.recorder else Path(f"console-{self.setup}")
         path = Path(args[0]) if args else Path(f"{stem}-plot{self.plots}.png")
+        from protocols.outputs import check_file, prepare
+        prepare(check_file("plot", path, False, suffixes=(".png",)))
         ref = self.col.snapshots.get("reference", {}).get("cage_pose")
         c = curves_from_rows(rec, ref, self.rig.weak_side, setup=self.setup)
         plot_subsidence([c], path, title=f"{self.setup.upper()} {self.sid}: curves so far "
@@ -342,7 +344,10 @@ class Console:
 
     def cmd_save(self, args) -> None:
         from controllers.gains import to_toml
-        path = Path(args[0]) if args else Path(f"gains-{self.setup}.toml")
+        from protocols.outputs import check_file, prepare
+        names = [a for a in args if a != "--overwrite"]
+        path = Path(names[0]) if names else Path(f"gains-{self.setup}.toml")
+        prepare(check_file("save", path, "--overwrite" in args, suffixes=(".toml",)))
         path.write_text(to_toml(self.rig.gains))
         self.say(f"gains {self.rig.gains.name!r} saved to {path}")
 

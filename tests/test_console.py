@@ -30,14 +30,16 @@ def test_every_sop_step_in_order_with_refusals_a_jog_and_a_gain_change(tmp_path)
         "gains SI ki=1e-4", "n",          # the linear analysis says unstable: declined
         "gains SI kp=1e-6",               # stable: applied
         "next", "status", "next", "plot", "next",
-        f"save {tmp_path / 'g.toml'}", "quit", ""])
+        f"save {tmp_path / 'g.toml'}",
+        f"save {tmp_path / 'g.toml'}",    # refused: the file exists (no --overwrite)
+        "quit", ""])
     p, out = console(tmp_path, script, "fc", "--speedup", "10")
     assert p.returncode == 0, p.stdout + p.stderr
     text = p.stdout
     heads = [ln for ln in text.splitlines() if ln.startswith("step ")]
     assert heads == [f"step {k}/7: {n}" for k, n in enumerate(SOP_STEPS, 1)]
     refused = [ln for ln in text.splitlines() if ln.startswith("refused:")]
-    assert len(refused) == 3
+    assert len(refused) == 4 and "overwrite" in refused[3]
     assert "auto-zero and pre-load" in refused[0] and "next is step 2/7" in refused[0]
     assert "auto_zero" in refused[1] and "travel of SI" in refused[2]
     assert "the linear analysis says this loop is unstable" in text and "gains unchanged" in text
