@@ -142,7 +142,8 @@ class RunEngine:
             "segment": Command(self._segment, _check_segment),
             "jog": Command(self._jog, _check_jog),
             "snapshot": Command(self._snapshot, _check_snapshot),
-            "read": Command(lambda k: rig.status(), _check_nothing),
+            # the dry pass answers the rig's present status (reading moves nothing)
+            "read": Command(lambda k: rig.status(), lambda state, k: rig.status()),
         }
         self.state = "idle"
         self._pause = False

@@ -184,6 +184,7 @@ def test_plans_receive_answers_and_the_dry_pass_names_the_steps():
     def probe():
         yield from ps.step("probe", "-", "answers")
         seen["read"] = yield from ps.read()
+        assert seen["read"]["setup"] == "fc"          # in the dry pass as well
         yield from ps.auto_zero()
         seen["sp"] = yield from ps.set_mode("SI", "force", 5.0)
         seen["res"] = yield from ps.segment("touch", "other", {"SI": move(5.0, 10.0, 0.5)},
