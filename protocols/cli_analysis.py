@@ -9,7 +9,6 @@ Exit status: 0, or 2 for a bad input (a missing file, no loaded data).
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
