@@ -52,14 +52,11 @@ from protocols.plan_stubs import Msg, SegmentOutcome
 from rig.axes import AXES, axis_index, mode_index
 from rig.commands import RigCommands
 from rig.event_monitor import ACTIONS, EXIT_ACTION, EXIT_DONE, EXIT_MONITOR, EXIT_NAMES, EXIT_TIMEOUT
-from rig.tick_loop import NREC
+from rig.layout import COLUMNS, NREC, REC_LOAD, REC_POSE, REC_TIME
 from rig.waveform import move
 
-#: Column names of the raw and recorded rows (rig/tick_loop.py).
-COLUMNS = (["time_s"] + [f"load_{c}" for c in ("Fx_n", "Fy_n", "Fz_n", "Mx_nm", "My_nm", "Mz_nm")]
-           + [f"pose_{a}" for a in AXES] + [f"setpoint_{a}" for a in AXES]
-           + [f"cage_{a}" for a in AXES])
-assert len(COLUMNS) == NREC
+#: Column names of the raw and recorded rows: rig/layout.py (with their UNITS).
+COLUMNS = list(COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -399,7 +396,9 @@ class RunEngine:
 
     def _outcome(self, res, step_name: str) -> SegmentOutcome:
         last = res.raw[-1] if len(res.raw) else np.zeros(NREC)
-        t, load, pose = float(last[0]), tuple(last[1:7].tolist()), tuple(last[7:13].tolist())
+        t = float(last[REC_TIME])
+        load = tuple(last[REC_LOAD:REC_LOAD + 6].tolist())
+        pose = tuple(last[REC_POSE:REC_POSE + 6].tolist())
         if res.exit_code == EXIT_DONE or self.state == "done":
             return SegmentOutcome(step_name, "done", t, load, pose)
         if self._stop is not None:

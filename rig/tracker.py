@@ -30,8 +30,8 @@ from importlib import resources
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from rig.axes import AXES
 from rig.errors import RigError
+from rig.layout import REC_CAGE, REC_TIME
 
 TOOLS = ("Apple1", "Apple2")
 FRAME_COLUMNS = ["time_s"] + [f"{tool}_{c}" for tool in TOOLS for c in
@@ -122,8 +122,7 @@ class Tracker:
         if name == "snapshot" and doc.get("label") == "reference":
             self._digitise(np.asarray(doc["cage_pose"], float), doc["rig_time_s"])
         elif name == "samples" and self.tracking and len(doc["raw"]):
-            cols = list(doc["columns"])
-            self._frames(doc["raw"], [cols.index(f"cage_{a}") for a in AXES])
+            self._frames(doc["raw"])
         elif name == "stop":
             self.tracking = False
 
@@ -149,9 +148,9 @@ class Tracker:
         out[:, :3, 3] += self.rng.normal(0.0, c.translation_noise_mm * 1e-3, (n, 3))
         return out
 
-    def _frames(self, raw: np.ndarray, cage_cols: list[int]) -> None:
+    def _frames(self, raw: np.ndarray) -> None:
         c = self.config
-        t = raw[:, 0]
+        t = raw[:, REC_TIME]
         dt = 1.0 / c.frame_rate_hz
         n = int(math.floor((t[-1] - self.next_frame_s) / dt + 1e-9)) + 1
         if n <= 0:
@@ -160,7 +159,7 @@ class Tracker:
         self.next_frame_s = times[-1] + dt
         # the camera samples the pose at the last tick at or before each frame time
         k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)
-        T_C_A2 = self.T_C_S @ cage_transforms(raw[k][:, cage_cols]) @ self.T_cage_A2
+        T_C_A2 = self.T_C_S @ cage_transforms(raw[k, REC_CAGE:REC_CAGE + 6]) @ self.T_cage_A2
         T_C_A1 = np.repeat(self.T_C_A1[None], n, axis=0)
         rows = np.empty((n, len(FRAME_COLUMNS)))
         rows[:, 0] = times
