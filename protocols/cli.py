@@ -15,6 +15,8 @@ from protocols.outcomes import EXIT_CODES_HELP
 COMMAND_MODULES = (
     "protocols.cli_material",
     "protocols.cli_run",
+    "protocols.console",
+    "protocols.cli_analysis",
     "protocols.cli_sph",
     "protocols.cli_gains",
     "protocols.cli_export",
@@ -52,6 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"vivo-bench: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # outside a run (runs handle SIGINT themselves): one line, no traceback
+        from protocols.outcomes import EXIT_INTERRUPTED
+        print("vivo-bench: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@ The CLI only parses, validates (every option and every output before any work),
 calls protocols.sop (which drives the rig command API) and prints. `add_run_options`
 builds the options, `check_run_args` validates them into a `RunRequest`; the exit
 status is protocols.outcomes.exit_code of the runs' outcomes (0 completed, 3 stopped
-by an event monitor such as the VL hard stop, 4 aborted).
+by an event monitor such as the VL hard stop, 4 aborted, 5 interrupted by SIGINT /
+SIGTERM: one line on stderr, the file records it). `compare --out DIR` also writes
+the FC vs BSJ report (protocols/report.py) into DIR.
 """
 from __future__ import annotations
 
@@ -108,8 +110,8 @@ def register(sub) -> None:
                        epilog=COMPARE_EXAMPLES + "\n" + EXIT_CODES_HELP, formatter_class=fmt)
     add_run_options(q, compare=True)
     q.add_argument("--out", default=None, metavar="DIR",
-                   help="folder for the records, DIR/fc.h5 and DIR/bsj.h5 (created if "
-                        "missing; default: no files)")
+                   help="folder for both runs (fc.h5, bsj.h5), the figures, summary.csv and "
+                        "report.html (created if missing; default: no files)")
     q.set_defaults(func=_compare)
 
 
@@ -182,7 +184,8 @@ def check_run_args(args, setups) -> RunRequest:
         if Path(args.out).suffix.lower() in (".h5", ".hdf5"):
             raise OutputError("--out", args.out, "a folder (compare writes DIR/fc.h5 and "
                               "DIR/bsj.h5)")
-        d = check_folder("--out", args.out, [f"{s}.h5" for s in setups], args.overwrite)
+        from protocols.report import REPORT_FILES
+        d = check_folder("--out", args.out, REPORT_FILES, args.overwrite)
         outs = {s: d / f"{s}.h5" for s in setups}
     elif args.out is not None:
         outs = {setups[0]: check_file("--out", args.out, args.overwrite,
@@ -210,14 +213,27 @@ def _execute(args, setups) -> tuple[dict, int]:
         cols[setup] = Collector()
         try:
             res[setup] = run_sop(setup, out=req.outs[setup], subscribers=(cols[setup],),
-                                 **req.kwargs)
+                                 handle_signals=True, **req.kwargs)
         except ConfigError as exc:
             raise _flag_error(exc, args) from None
+        if res[setup]["exit_status"] == "interrupted":
+            break                       # an interrupted comparison runs nothing more
     if req.plot is not None:
-        from protocols.run_plots import plot_run
+        from protocols.run_figure import plot_run
         plot_run(cols[setups[0]], res[setups[0]], req.plot)
         res[setups[0]]["plot"] = str(req.plot)
-    return res, exit_code([s["exit_status"] for s in res.values()])
+    return res, _status(res.values())
+
+
+def _status(summaries) -> int:
+    """The exit code of the runs; an interrupted run says so in one line on stderr."""
+    summaries = list(summaries)
+    for s in summaries:
+        if s["exit_status"] == "interrupted":
+            print(f"vivo-bench: {s['setup']} run interrupted ({s['reason']}) at rig time "
+                  f"{s['sim_s']:.2f} s; the rig holds"
+                  + (f"; {s['out']} records it" if s.get("out") else ""), file=sys.stderr)
+    return exit_code([s["exit_status"] for s in summaries])
 
 
 def _run(args) -> int:
@@ -228,8 +244,15 @@ def _run(args) -> int:
 
 
 def _compare(args) -> int:
+    from protocols import report
     res, code = _execute(args, SETUPS)
+    written = {}
+    if args.out is not None and set(res) == {"fc", "bsj"} and all(
+            s["exit_status"] != "interrupted" for s in res.values()):
+        written = report.write_report(args.out, res)
     print(json.dumps(res) if args.json else table(res))
+    if written and not args.json:
+        print(f"wrote {args.out}: " + ", ".join(p.name for p in written.values()))
     return code
 
 

@@ -224,6 +224,8 @@ class HDF5Recorder:
             self._fields[str(doc.get("label", len(self._fields)))] = {
                 k: np.asarray(v) for k, v in doc.items()
                 if k not in SNAPSHOT_DTYPE.names and np.ndim(v) >= 1}
+        elif name in ("tracker", "digitised"):
+            _append_tracker(self, name, doc)
         elif name == "stop":
             self._append("status", _row("status", doc))
             self.f.flush()
@@ -264,6 +266,7 @@ class HDF5Recorder:
                                  chunks=(64, 7))
         modes.attrs["columns"] = np.array(["time_s"] + [f"mode_{a}" for a in AXES], dtype=_STR)
         modes.attrs["codes"] = "0 displacement, 1 force"
+        _create_tracker(f)
         f.swmr_mode = True
         f.flush()
 
@@ -316,6 +319,30 @@ def _finalize(path: Path, fields: dict[str, dict]) -> None:
                 for k, v in fd.items():
                     g.create_dataset(k, data=v)
     os.replace(tmp, path)
+
+
+def _create_tracker(f: h5py.File) -> None:
+    """`tracker/frames` (k, 15): NDI-like frames (rig/tracker.py FRAME_COLUMNS);
+    `tracker/digitised_mm` (3, 3): foam points A, B, D in the Apple1 frame (mm).
+    Created up front (SWMR files cannot add datasets later), empty without a tracker."""
+    from rig.tracker import FRAME_COLUMNS
+    g = f.create_group("tracker")
+    fr = g.create_dataset("frames", shape=(0, len(FRAME_COLUMNS)), maxshape=(None, len(FRAME_COLUMNS)),
+                          dtype=np.float64, chunks=(600, len(FRAME_COLUMNS)))
+    fr.attrs["columns"] = FRAME_COLUMNS
+    fr.attrs["units"] = "s; visible flag (0 = dropped frame, NaN pose); rotation vector deg; mm"
+    fr.attrs["frame"] = "each tool in the camera frame"
+    pts = g.create_dataset("digitised_mm", shape=(0, 3), maxshape=(None, 3), dtype=np.float64,
+                           chunks=(3, 3))
+    pts.attrs["rows"] = ["A", "B", "D"]
+    pts.attrs["units"] = "mm, Apple1 frame"
+
+
+def _append_tracker(rec: "HDF5Recorder", name: str, doc: dict) -> None:
+    if name == "tracker":
+        rec._append("tracker/frames", np.asarray(doc["frames"], np.float64))
+    else:
+        rec._append("tracker/digitised_mm", np.asarray(doc["points_mm"], np.float64))
 
 
 def open_run(path: str | Path) -> h5py.File:

@@ -1,77 +1,134 @@
-"""The figure of one SOP run (`vivo-bench run ... --plot FILE.png`), matplotlib Agg.
+"""Subsidence curves of recorded runs and their figures (matplotlib, Agg).
 
-Three panels from the filtered record, as a paper would show them:
-- axial subsidence (mm, cage bottom-face descent from the reference after the
-  pre-load) against the vertical load VL (N), loading (ramp and peak hold) solid,
-  return dashed;
-- rotation of the cage about the FE axis (deg, positive towards the weaker foam,
-  the summary's sign) against VL;
-- the off-axis loads against rig time: Fx, Fy (N, left axis) and Mx, My, Mz (N.m,
-  right axis). In FC those axes hold zero load, so the traces show the control error.
+A run's curves are read from its HDF5 file: the filtered record from the start of
+the `ramp` step to the start of the `return` step (ramp and peak hold), force =
+filtered VL (N, compression positive). Axial subsidence (mm, positive = the cage
+sinks into the foam) and rotational subsidence (deg, positive = towards the weaker
+foam) come, as in the laboratory, from the optical-tracker path when the file has
+tracker frames (protocols/pose_analysis.py, Appendix C), otherwise from the
+specimen's own cage pose; both relative to the reference (after the pre-load).
 """
 from __future__ import annotations
 
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 
-from protocols.run_engine import COLUMNS
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from protocols.recording import documents, metadata, open_run  # noqa: E402
+from protocols.run_engine import COLUMNS  # noqa: E402
 
 _I = {name: i for i, name in enumerate(COLUMNS)}
+SETUP_STYLE = {"fc": dict(color="tab:blue", label="FC (force control)"),
+               "bsj": dict(color="tab:red", label="BSJ (ball-and-socket joint)")}
 
 
-def _rows(col, roles) -> np.ndarray:
-    parts = [b for r in roles for b in col.blocks.get(r, [])]
-    return np.vstack(parts) if parts else np.zeros((0, len(COLUMNS)))
+@dataclass
+class RunCurves:
+    """One run's loaded-phase curves (edge units in the names)."""
+    label: str
+    setup: str
+    time_s: np.ndarray
+    force_n: np.ndarray
+    axial_mm: np.ndarray
+    rotation_deg: np.ndarray
+    source: str              # "tracker" | "cage pose"
 
 
-def plot_run(col, summary: dict, path) -> Path:
-    """Write the run figure of a Collector (protocols.analysis) to `path`."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def loaded_window(steps: list[dict]) -> tuple[float, float]:
+    """Rig-time window (s) of the ramp and peak hold from a run's step documents."""
+    t = {d["name"]: d["rig_time_s"] for d in steps}
+    return t.get("ramp", np.inf), t.get("return", np.inf)
 
-    ref = np.asarray(col.snapshots.get("reference", {}).get("cage_pose", np.zeros(6)), float)
-    weak_side = int(col.start.get("specimen", {}).get("weak_side", -1))
-    title = (f"{summary['setup'].upper()} - {summary['specimen']} specimen, "
-             f"{summary['material']}, sample {summary.get('sample_id', '')}: "
-             f"{summary['exit_status']}")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
-    for roles, style, label in ((("preload", "ramp", "peak"), "-", "loading"),
-                                (("return",), "--", "return to start")):
-        rec = _rows(col, roles)
-        if not len(rec):
-            continue
-        vl = rec[:, _I["load_Fz_n"]]
-        sub_mm = -(rec[:, _I["cage_SI"]] - ref[2]) * 1e3
-        rot_deg = np.degrees((rec[:, _I["cage_FE"]] - ref[4]) * weak_side)
-        axes[0].plot(vl, sub_mm, style, color="C0", label=label)
-        axes[1].plot(vl, rot_deg, style, color="C1", label=label)
-    axes[0].set(xlabel="vertical load VL (N)", ylabel="axial subsidence (mm)",
-                title="axial subsidence vs load")
-    axes[1].set(xlabel="vertical load VL (N)",
-                ylabel="rotation about FE (deg, + towards the weaker foam)",
-                title="rotational subsidence vs load")
-    rec = _rows(col, ("preload", "ramp", "peak", "return"))
-    ax, ax2 = axes[2], axes[2].twinx()
-    if len(rec):
-        t = rec[:, 0]
-        for k, (c, lab) in enumerate((("load_Fx_n", "Fx (N)"), ("load_Fy_n", "Fy (N)"))):
-            ax.plot(t, rec[:, _I[c]], "-", color=f"C{k}", label=lab)
-        for k, (c, lab) in enumerate((("load_Mx_nm", "Mx (N.m)"), ("load_My_nm", "My (N.m)"),
-                                      ("load_Mz_nm", "Mz (N.m)"))):
-            ax2.plot(t, rec[:, _I[c]], ":", color=f"C{k + 2}", label=lab)
-    ax.set(xlabel="rig time (s)", ylabel="off-axis force (N)", title="off-axis loads vs time")
-    ax2.set_ylabel("off-axis moment (N.m)")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="best", fontsize="small")
-    for a in axes[:2]:
-        a.grid(True, alpha=0.3)
-        a.legend(loc="best")
-    ax.grid(True, alpha=0.3)
-    fig.suptitle(title)
-    p = Path(path)
-    fig.savefig(p, dpi=110)
+
+def curves_from_rows(rows: np.ndarray, reference_cage, weak_side: int, label: str = "",
+                     setup: str = "") -> RunCurves:
+    """Curves from filtered rows (COLUMNS) and the reference cage pose (m, rad)."""
+    ref = np.zeros(6) if reference_cage is None else np.asarray(reference_cage, float)
+    return RunCurves(label, setup, rows[:, _I["time_s"]], rows[:, _I["load_Fz_n"]],
+                     -(rows[:, _I["cage_SI"]] - ref[2]) * 1e3,
+                     np.degrees((rows[:, _I["cage_FE"]] - ref[4]) * weak_side), "cage pose")
+
+
+def curves_from_file(path, source: str = "auto") -> RunCurves:
+    """A run file's curves; source auto (tracker if recorded) | tracker | cage."""
+    from protocols.pose_analysis import tracker_subsidence
+    with open_run(path) as f:
+        meta = metadata(f)
+        rec = f["recorded"][:]
+        t0, t1 = loaded_window(documents(f, "steps"))
+        snaps = {d["label"]: d for d in documents(f, "snapshots")}
+        tracker = tracker_subsidence(f) if source != "cage" and "tracker" in f else None
+    if source == "tracker" and tracker is None:
+        raise ValueError(f"{path}: no tracker frames recorded (use the cage pose)")
+    setup = meta.get("setup", "")
+    label = f"{setup.upper()} {meta.get('sample_id', '')}".strip()
+    weak = int(meta.get("weak_side", -1))
+    keep = (rec[:, 0] >= t0) & (rec[:, 0] < t1)
+    rows = rec[keep]
+    c = curves_from_rows(rows, snaps.get("reference", {}).get("cage_pose"), weak, label, setup)
+    if tracker is not None:
+        # tracker frames (60 fps) onto the record's times; dropped frames are gaps
+        c.axial_mm = np.interp(c.time_s, tracker.time_s, tracker.axial_mm)
+        c.rotation_deg = np.interp(c.time_s, tracker.time_s, tracker.rotation_deg * weak)
+        c.source = "tracker"
+    return c
+
+
+def on_force_grid(c: RunCurves, force_grid_n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(axial_mm, rotation_deg) of a run's loading branch (up to its peak force)
+    interpolated onto a force grid (N): the abscissa two runs are compared on."""
+    k = int(np.argmax(c.force_n)) + 1
+    f = np.maximum.accumulate(c.force_n[:k])
+    rising = np.concatenate([[True], np.diff(f) > 0])
+    f = f[rising]
+    return (np.interp(force_grid_n, f, c.axial_mm[:k][rising]),
+            np.interp(force_grid_n, f, c.rotation_deg[:k][rising]))
+
+
+@dataclass
+class Figure:
+    """What a figure shows: its file and, per panel, the axis labels and the lines
+    {legend label: (x, y)} as plotted."""
+    path: Path
+    panels: dict
+
+
+def plot_subsidence(curves: list[RunCurves], path, which: str = "both",
+                    title: str = "") -> Figure:
+    """Axial and/or rotational subsidence vs axial force, one line per run, to a PNG.
+
+    which: axial | rotation | both (two panels side by side)."""
+    panels = {"axial": ("axial_mm", "Axial subsidence (mm)"),
+              "rotation": ("rotation_deg", "Rotational subsidence (deg)")}
+    keys = list(panels) if which == "both" else [which]
+    path = Path(path)
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.6), constrained_layout=True,
+                             squeeze=False)
+    shown = {}
+    for ax, key in zip(axes[0], keys):
+        field, ylabel = panels[key]
+        for c in curves:
+            style = dict(SETUP_STYLE.get(c.setup, {}))
+            style["label"] = c.label or style.get("label", c.setup)
+            if sum(x.setup == c.setup for x in curves) == 1 and c.setup in SETUP_STYLE:
+                style["label"] = SETUP_STYLE[c.setup]["label"]
+            ax.plot(c.force_n, getattr(c, field), lw=1.4, **style)
+        ax.set_xlabel("Axial force (N)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.set_xlim(left=0.0)
+        ax.legend(fontsize=8, frameon=False)
+        shown[key] = {"xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+                      "lines": {ln.get_label(): ln.get_xydata() for ln in ax.get_lines()}}
+    src = sorted({c.source for c in curves})
+    fig.suptitle(title or f"Subsidence vs axial force (from the {' / '.join(src)}; rotation "
+                          "positive towards the weaker foam)", fontsize=10)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    return p
+    return Figure(path, shown)

@@ -9,6 +9,7 @@ on the same specimen and material.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from protocols.errors import PlanError
 from protocols.recording import HDF5Recorder
 from rig.commands import RigCommands
 from rig.coordinates import to_setting
+from rig.tracker import Tracker
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 
 
@@ -28,9 +30,13 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
             tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
             sample: str | None = None, subscribers=(), rig_options: dict | None = None,
-            engine_hook=None, coordinates: str | None = None, extra_monitors=()) -> dict:
-    """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py)."""
-    from protocols.run_engine import RunEngine
+            engine_hook=None, coordinates: str | None = None, extra_monitors=(),
+            handle_signals: bool = False) -> dict:
+    """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py).
+
+    `handle_signals` (front-ends in the main thread): SIGINT / SIGTERM during the run
+    interrupt it (the rig holds, the file records "interrupted"), no traceback."""
+    from protocols.run_engine import RunEngine, interrupt_on_signals
     if setup not in PLANS:
         raise PlanError("setup", setup, " | ".join(PLANS))
     sid = sample or sample_id()
@@ -43,20 +49,24 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
     col = Collector()
     subs = [col] + ([recorder] if recorder else []) + list(subscribers)
     engine = RunEngine(rig, subs)
+    engine.subscribe(Tracker(engine.emit))          # SOP 11-12: the optical trackers
     if engine_hook is not None:
         engine_hook(engine)
     plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,
                         sample=sid, extra_monitors=extra_monitors)
     t0 = time.perf_counter()
+    guard = interrupt_on_signals(engine) if handle_signals else contextlib.nullcontext()
     try:
-        engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen})
+        with guard:
+            engine.run(plan, {"plan": setup, "sample_id": sid, "specimen_name": specimen,
+                              "peak_n": peak_n, "preload_n": preload_n, "cycle_hz": cycle_hz,
+                              "stop_mm": stop_mm})
     finally:
         if recorder is not None:
             recorder.close()
     wall = time.perf_counter() - t0
-    spec = rig.m.specimen
     ref = col.snapshots.get("reference", {}).get("cage_pose")
-    weak_side = spec.weak_side
+    weak_side = rig.weak_side
     summary = {"setup": setup, "specimen": specimen, "material": material}
     summary.update(summarize(col, weak_side, None if ref is None else np.asarray(ref)))
     peak = col.snapshots.get("peak", {}).get("cage_pose")
@@ -65,20 +75,24 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
         summary["coordinates"] = rig.coordinates
         summary["cage_angles_deg"] = dict(zip(("AA", "FE", "IE"), np.degrees(
             to_setting(rel, rig.coordinates)[3:]).tolist()))
-    sim = rig.m.rig_time_s
-    summary.update(exit_status=engine.exit_status, sim_s=sim, wall_s=wall,
+    sim = rig.rig_time_s
+    summary.update(exit_status=engine.exit_status, reason=engine.reason, sim_s=sim, wall_s=wall,
                    realtime_factor=sim / wall if wall > 0 else float("inf"),
                    out=None if out is None else str(out), sample_id=sid,
-                   speedup=rig.m.clock.speedup, tick_s=rig.m.clock.tick_s)
+                   speedup=rig.speedup, tick_s=rig.tick_s)
     return summary
 
 
 def compare(**kw) -> dict[str, dict]:
-    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary};
-    `out` is a folder (existing) that receives fc.h5 and bsj.h5."""
+    """FC and BSJ on the same specimen and material: {"fc": summary, "bsj": summary}.
+
+    `out`: a folder; the runs are recorded to out/fc.h5 and out/bsj.h5 (the report,
+    protocols/report.py, goes beside them). An interrupted run ends the comparison."""
     out = kw.pop("out", None)
     res = {}
     for setup in ("fc", "bsj"):
-        path = None if out is None else Path(out) / f"{setup}.h5"   # out: a folder
+        path = None if out is None else Path(out) / f"{setup}.h5"
         res[setup] = run_sop(setup, out=path, **kw)
+        if res[setup]["exit_status"] == "interrupted":
+            break
     return res
