@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from solver.materials import (CrushableFoam, MaterialTable, associated_plastic_poisson,
-                              foam_curve, preset, preset_names)
+from solver.materials import CrushableFoam, MaterialTable, foam_curve, preset, preset_names
 from solver.materials.fit import check
 from solver.materials.kernels import yield_function
 from solver.materials.layout import S_EBAR, ST_ELASTIC, ST_FAILED
@@ -58,7 +57,9 @@ def test_plastic_poisson_ratio_from_uniaxial_run(nu_p):
                       hardening=base.hardening, plastic_poisson_ratio=nu_p)
     res = drive(m, "uniaxial", 0.3, 150)
     ep = res.plastic_strain_tensor[-1]
-    expected = associated_plastic_poisson(base.k) if nu_p is None else nu_p
+    # default: associated flow, nu_p = (3 - k^2) / 6 = (3 - 0.933^2) / 6 = 0.3549185
+    assert base.k == 0.933
+    expected = 0.3549185 if nu_p is None else nu_p
     assert -ep[0] / ep[2] == pytest.approx(expected, abs=1e-9)
     assert -ep[1] / ep[2] == pytest.approx(expected, abs=1e-9)
     # Work-conjugate equivalent strain equals the axial plastic strain in uniaxial compression.

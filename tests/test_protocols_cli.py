@@ -1,5 +1,9 @@
 """The CLI contract: `vivo-bench run fc|bsj ... --json` and `vivo-bench compare`."""
 import json
+import time
+
+import h5py
+import pytest
 
 from protocols.cli import main
 
@@ -9,13 +13,20 @@ KEYS = {"setup", "specimen", "material", "peak_force_n", "axial_subsidence_mm", 
 
 def test_run_json_prints_the_contract(capsys, tmp_path):
     out = tmp_path / "bsj.h5"
+    t0 = time.perf_counter()
     assert main(["run", "bsj", "--speedup", "100", "--json", "--out", str(out)]) == 0
+    elapsed = time.perf_counter() - t0
     s = json.loads(capsys.readouterr().out)
     assert KEYS <= set(s)
     assert set(s["offaxis_max"]) == {"fx_n", "fy_n", "mx_nm", "my_nm", "mz_nm"}
     assert s["setup"] == "bsj" and s["out"] == str(out) and out.exists()
     assert abs(s["peak_force_n"] - 4000.0) < 2.0
-    assert s["realtime_factor"] == s["sim_s"] / s["wall_s"]
+    # rig time is every recorded tick; the wall time is part of the call's duration,
+    # so the real-time factor is at least rig time over the whole call
+    with h5py.File(out, "r") as f:
+        assert s["sim_s"] == pytest.approx(f["raw"].shape[0] * 1e-3, rel=1e-9)
+    assert 0.0 < s["wall_s"] <= elapsed
+    assert s["realtime_factor"] >= s["sim_s"] / elapsed
 
 
 def test_compare_prints_fc_and_bsj_side_by_side(capsys):

@@ -115,8 +115,10 @@ def test_vl_hard_stop_ends_a_run_on_a_very_soft_foam(tmp_path):
         ev = documents(f, "events")
         assert ev[0]["name"] == "VL hard stop +/-9 mm" and ev[0]["action"] == "stop_hold"
         raw = f["raw"][:]
-        # the stop fires on the first tick past 9 mm of VL travel
-        assert raw[-1, 9] == pytest.approx(-9e-3, abs=2e-5)
+        # the stop fires on the first tick past 9 mm of VL travel relative to the
+        # reference (set after the pre-load): the last tick is past it, every earlier
+        # one inside (exact: the monitor compares the recorded value itself)
+        assert raw[-1, 9] < -9e-3 <= raw[-2, 9]
         assert np.abs(raw[:-1, 9]).max() <= 9e-3
 
 

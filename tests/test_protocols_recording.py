@@ -37,8 +37,15 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
         snaps = {d["label"]: d for d in documents(f, "snapshots")}
         assert set(snaps) == {"reference", "peak", "end"}
         assert len(snaps["peak"]["column_unloaded_strain"]) == 48
-        assert f["snapshot_cage_pose"][1, 2] == pytest.approx(-s["axial_subsidence_mm"] * 1e-3,
-                                                               abs=1e-4)
+        # subsidence is the peak pose relative to the reference snapshot (2.2 um down
+        # after the pre-load); the snapshot at the end of the peak hold differs from
+        # the filtered peak row by ~0.1 um (VL held within 2 N): 1 um tells them apart
+        snap = f["snapshot_cage_pose"][:]
+        assert snap[1, 2] - snap[0, 2] == pytest.approx(-s["axial_subsidence_mm"] * 1e-3,
+                                                        abs=1e-6)
+        # the SOP's "50 Hz data filter", as configured for this run
+        assert meta["rig_config"]["acquisition"] == {"filter_hz": 50.0, "filter_order": 2,
+                                                     "record_rate_hz": 100.0}
         modes = f["modes"][:]
         # FC: pre-load with only VL in force control, the ramp with all six
         assert modes[0, 1:].tolist() == [0, 0, 1, 0, 0, 0] and (modes[1:-1, 1:] == 1).any(axis=0).all()

@@ -75,3 +75,16 @@ def test_crosstalk_matrix_mixes_the_channels():
     out, gw = np.zeros(6), np.zeros(6)
     read(lcp, lcx, lcg, np.array([0.0, 0.0, 1000.0, 0.0, 0.0, 0.0]), np.zeros(6), False, gw, out)
     assert out[0] == pytest.approx(10.0) and out[2] == pytest.approx(1000.0)
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_velocity_and_acceleration_limits_hold_both_ways(direction):
+    """A 50 mm step with vmax = 10 mm/s, amax = 0.2 m/s^2: the drive accelerates at
+    exactly amax, cruises at exactly vmax, in either direction."""
+    dt = 1e-5
+    ax = axis(vmax=0.01, amax=0.2)
+    x = step_response(ax, direction * 0.05, 200000, dt)
+    v = np.diff(np.concatenate([[0.0], x])) / dt
+    assert (direction * v).max() == pytest.approx(0.01, rel=1e-9)
+    assert np.abs(v).max() == pytest.approx(0.01, rel=1e-9)
+    assert np.abs(np.diff(v)).max() / dt == pytest.approx(0.2, rel=1e-6)
