@@ -14,7 +14,7 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $@
 
-.PHONY: install run test bench clean
+.PHONY: install run test bench mutants clean
 install: $(VENV)/.installed
 
 run: install
@@ -26,6 +26,12 @@ test: install
 bench: install
 	$(BIN)/python benchmarks/bench_materials.py
 	$(BIN)/python benchmarks/bench_run.py
+
+# Mutation harness (not part of CI): curated bugs from mutants/mutants.toml, each
+# applied alone to a temporary copy with its own numba cache; MUTANTS_JOBS at once.
+MUTANTS_JOBS ?= 1
+mutants: install
+	$(BIN)/python mutants/harness.py -j $(MUTANTS_JOBS) $(MUTANTS_ARGS)
 
 clean:
 	rm -rf $(VENV) $(OUTDIR) build *.egg-info

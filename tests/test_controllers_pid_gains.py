@@ -83,3 +83,12 @@ def test_analysis_flags_the_gains_the_rig_finds_unstable():
     g = load().with_gain("force", "SI", "ki", 1e-4).table[1, 2]
     m = margins(loop(g, K[2], WN, ZETA, DT))
     assert not m["stable"] and m["gain_margin"] < 1.0
+
+
+def test_rate_limit_ramps_a_proportional_step_at_rate_times_dt():
+    """kp = 1, a unit setpoint step: the unlimited output jumps to 1; a rate limit of
+    10 /s lets it rise by exactly 10 x 1 ms per tick, up to the 0.05 output limit."""
+    g = gains(kp=1.0, out=0.05, rate=10.0)
+    st = np.zeros(NPID)
+    vs = np.array([pid_step(g, st, 1.0, 0.0, DT) for _ in range(8)])
+    np.testing.assert_allclose(vs, [0.01, 0.02, 0.03, 0.04, 0.05, 0.05, 0.05, 0.05], rtol=1e-12)

@@ -187,3 +187,16 @@ def test_elastic_status_below_yield():
     st = t.new_state(1)
     out, status = t.update([0], np.zeros((1, 6)), np.array([[0, 0, -1e-3, 0, 0, 0]]), st)
     assert status[0] == ST_ELASTIC and st[0, S_EBAR] == 0.0
+
+
+def test_hardening_beyond_the_table_follows_the_last_slope():
+    """CF-Issa-30's built curve ends at plastic strain 0.562 (0.97 of its
+    densification strain); crushed further (true strain 1.3, plastic 0.578), the
+    compiled update follows the documented last-slope extrapolation of the curve,
+    which here is far above the table's last stress (253 vs 139 MPa)."""
+    m = preset("CF-Issa-30")
+    res = drive(m, "uniaxial", 1.3, 650)
+    ep = res.plastic_strain[-1]
+    assert ep > m.hardening.plastic_strain[-1] + 0.01
+    assert res.stress_pa[-1] == pytest.approx(float(m.hardening.stress_at(ep)), rel=1e-9)
+    assert res.stress_pa[-1] > 1.5 * m.hardening.stress_pa[-1]

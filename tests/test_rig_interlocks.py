@@ -8,7 +8,7 @@ import pytest
 from protocols.run_engine import COLUMNS
 from rig.commands import RigCommands
 from rig.config import load_config
-from rig.event_monitor import EXIT_MONITOR, EXIT_TRAVEL, Monitor
+from rig.event_monitor import EXIT_DONE, EXIT_MONITOR, EXIT_TRAVEL, Monitor
 from rig.waveform import table
 
 TICK = 1e-3
@@ -46,6 +46,19 @@ def test_travel_guard_aborts_on_either_side(force_n, side):
     res = rig.start_step("run away", {"AP": table([0.0, 10.0], [force_n, force_n])})
     assert res.exit_code == EXIT_TRAVEL and res.detail == 0          # axis 0 = AP
     assert 5e-3 - ENCODER < side * rig.status()["pose_rel"]["AP"] <= 5e-3 + 1.2e-6 + ENCODER
+
+
+def test_force_mode_brings_vl_to_its_setpoint():
+    """VL in force control with the shipped gains, setpoint ramped 0 -> 50 N over 1 s
+    and held until VL stays within 1 N for 0.2 s: the step settles (no guard fires)
+    and the load cell reads 50 N within that band plus 3 sigma of its 0.3 N noise."""
+    rig = RigCommands.create("fc")
+    rig.auto_zero()
+    rig.set_mode("SI", "force", 0.0)
+    res = rig.start_step("pre-load", {"SI": table([0.0, 1.0], [0.0, 50.0])}, ("SI", 1.0, 0.2), 5.0)
+    assert res.exit_code == EXIT_DONE
+    assert rig.status()["load"]["SI"] == pytest.approx(50.0, abs=1.0 + 3 * 0.3)
+    assert rig.status()["pose_rel"]["SI"] < 0.0            # the indenter went down into the foam
 
 
 def fitted_amplitudes(t, x, freqs):
