@@ -17,10 +17,11 @@ and the pytest selectors that should fail. For each mutant the harness
    cache would run stale code) and a time limit per mutant.
 
 Outcomes: caught (pytest exit 1: a test failed), survived (exit 0), timeout (the
-limit was reached: counted caught, the mutant hangs the suite), error (any other
-exit, e.g. a collection error: counted as not caught, fix the mutant), stale.
-Score = caught / (caught + survived + error); stale mutants are listed apart and
-make the exit status nonzero, so a moved snippet cannot hide.
+limit was reached; on a loaded machine that may be slowness, not a hang, so it is
+not counted caught), error (any other exit, e.g. a collection error: fix the
+mutant), stale. Score = caught / (caught + survived + timeout + error); stale
+mutants are listed apart and make the exit status nonzero, so a moved snippet
+cannot hide.
 
 Before the mutants, the union of their selectors runs once on an unmutated copy
 (the baseline): a failing baseline would make every mutant look caught.
@@ -245,17 +246,17 @@ def main(argv=None) -> int:
     counts = {s: sum(o.status == s for o in outcomes)
               for s in ("caught", "timeout", "survived", "error", "stale")}
     scored = counts["caught"] + counts["timeout"] + counts["survived"] + counts["error"]
-    score = 100.0 * (counts["caught"] + counts["timeout"]) / scored if scored else 0.0
+    score = 100.0 * counts["caught"] / scored if scored else 0.0
     wall = time.perf_counter() - t0
     print(f"\n{'mutant':38s} {'layer':22s} outcome")
     for o in outcomes:
         print(f"{o.mutant.id:38s} {o.mutant.layer:22s} {o.status}"
               + (f"  ({o.detail})" if o.status in ("stale", "error") else ""))
-    print(f"\nscore {score:.1f} % ({counts['caught'] + counts['timeout']} of {scored} caught; "
+    print(f"\nscore {score:.1f} % ({counts['caught']} of {scored} caught; "
           f"{counts['survived']} survived, {counts['error']} error, {counts['timeout']} timeout, "
           f"{counts['stale']} STALE) in {wall:.0f} s with -j {a.jobs}")
     for o in outcomes:
-        if o.status in ("survived", "error"):
+        if o.status in ("survived", "error", "timeout"):
             print(f"\n--- {o.status}: {o.mutant.id} ({o.mutant.file}): {o.mutant.why}\n"
                   f"{o.output[-1500:]}", file=sys.stderr)
     if counts["stale"]:

@@ -6,6 +6,7 @@ import h5py
 import pytest
 
 from protocols.cli import main
+from protocols.recording import run_status
 
 KEYS = {"setup", "specimen", "material", "peak_force_n", "axial_subsidence_mm", "rotation_deg",
         "max_rotation_deg", "offaxis_max", "events", "sim_s", "wall_s", "realtime_factor", "out"}
@@ -21,12 +22,14 @@ def test_run_json_prints_the_contract(capsys, tmp_path):
     assert set(s["offaxis_max"]) == {"fx_n", "fy_n", "mx_nm", "my_nm", "mz_nm"}
     assert s["setup"] == "bsj" and s["out"] == str(out) and out.exists()
     assert abs(s["peak_force_n"] - 4000.0) < 2.0
-    # rig time is every recorded tick; the wall time is part of the call's duration,
-    # so the real-time factor is at least rig time over the whole call
+    # rig time is every recorded tick; the run's wall time lies between the runner's
+    # own (in the file's stop record) and the whole call's, which bounds the
+    # real-time factor from both sides without restating its formula
     with h5py.File(out, "r") as f:
         assert s["sim_s"] == pytest.approx(f["raw"].shape[0] * 1e-3, rel=1e-9)
-    assert 0.0 < s["wall_s"] <= elapsed
-    assert s["realtime_factor"] >= s["sim_s"] / elapsed
+        engine_wall_s = run_status(f)["wall_s"]
+    assert 0.0 < engine_wall_s <= s["wall_s"] <= elapsed
+    assert s["sim_s"] / elapsed <= s["realtime_factor"] <= s["sim_s"] / engine_wall_s
 
 
 def test_compare_prints_fc_and_bsj_side_by_side(capsys):
