@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from solver.materials import (CrushableFoam, MaterialTable, associated_plastic_poisson,
-                              foam_curve, preset, preset_names)
+from solver.materials import CrushableFoam, MaterialTable, foam_curve, preset, preset_names
 from solver.materials.fit import check
 from solver.materials.kernels import yield_function
 from solver.materials.layout import S_EBAR, ST_ELASTIC, ST_FAILED
@@ -58,7 +57,9 @@ def test_plastic_poisson_ratio_from_uniaxial_run(nu_p):
                       hardening=base.hardening, plastic_poisson_ratio=nu_p)
     res = drive(m, "uniaxial", 0.3, 150)
     ep = res.plastic_strain_tensor[-1]
-    expected = associated_plastic_poisson(base.k) if nu_p is None else nu_p
+    # default: associated flow, nu_p = (3 - k^2) / 6 = (3 - 0.933^2) / 6 = 0.3549185
+    assert base.k == 0.933
+    expected = 0.3549185 if nu_p is None else nu_p
     assert -ep[0] / ep[2] == pytest.approx(expected, abs=1e-9)
     assert -ep[1] / ep[2] == pytest.approx(expected, abs=1e-9)
     # Work-conjugate equivalent strain equals the axial plastic strain in uniaxial compression.
@@ -186,3 +187,16 @@ def test_elastic_status_below_yield():
     st = t.new_state(1)
     out, status = t.update([0], np.zeros((1, 6)), np.array([[0, 0, -1e-3, 0, 0, 0]]), st)
     assert status[0] == ST_ELASTIC and st[0, S_EBAR] == 0.0
+
+
+def test_hardening_beyond_the_table_follows_the_last_slope():
+    """CF-Issa-30's built curve ends at plastic strain 0.562 (0.97 of its
+    densification strain); crushed further (true strain 1.3, plastic 0.578), the
+    compiled update follows the documented last-slope extrapolation of the curve,
+    which here is far above the table's last stress (253 vs 139 MPa)."""
+    m = preset("CF-Issa-30")
+    res = drive(m, "uniaxial", 1.3, 650)
+    ep = res.plastic_strain[-1]
+    assert ep > m.hardening.plastic_strain[-1] + 0.01
+    assert res.stress_pa[-1] == pytest.approx(float(m.hardening.stress_at(ep)), rel=1e-9)
+    assert res.stress_pa[-1] > 1.5 * m.hardening.stress_pa[-1]

@@ -89,3 +89,16 @@ def test_the_record_filter_writes_no_subnormal_numbers():
     out = np.vstack([acq.process(raw[:7000]), acq.process(raw[7000:])])[:, 1:]
     assert not ((out != 0) & (np.abs(out) < np.finfo(float).tiny)).any()
     assert out[50, 4] > 0.99 and out[-1, 4] == 0.0       # 0.5 s: the step still passes (100 Hz record)
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_velocity_and_acceleration_limits_hold_both_ways(direction):
+    """A 50 mm step with vmax = 10 mm/s, amax = 0.2 m/s^2: the drive accelerates at
+    exactly amax, cruises at exactly vmax, in either direction."""
+    dt = 1e-5
+    ax = axis(vmax=0.01, amax=0.2)
+    x = step_response(ax, direction * 0.05, 200000, dt)
+    v = np.diff(np.concatenate([[0.0], x])) / dt
+    assert (direction * v).max() == pytest.approx(0.01, rel=1e-9)
+    assert np.abs(v).max() == pytest.approx(0.01, rel=1e-9)
+    assert np.abs(np.diff(v)).max() / dt == pytest.approx(0.2, rel=1e-6)
