@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import math
 
+from protocols import sph_run
+from rig.errors import RigError
 from solver.factory import SPECIMENS
 from solver.materials import FOAM_FAMILIES
 
@@ -24,7 +26,11 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
         ("exit_status", "exit status", "{}"),
         ("sim_s", "rig time (s)", "{:.1f}"),
         ("wall_s", "wall time (s)", "{:.3f}"),
-        ("realtime_factor", "real-time factor (x)", "{:.0f}"))
+        ("realtime_factor", "real-time factor (x)", "{:.0f}"),
+        ("particles", "SPH particles", "{}"),
+        ("sph_steps", "SPH steps", "{}"),
+        ("resolves", "SPH re-solves", "{}"),
+        ("max_ke_ratio", "SPH max kinetic/internal energy", "{:.2g}"))
 
 
 def _common(p) -> None:
@@ -37,7 +43,15 @@ def _common(p) -> None:
     p.add_argument("--preload-n", type=float, default=10.0, help="VL pre-load in N (SOP: 10)")
     p.add_argument("--peak-n", type=float, default=4000.0, help="ramp peak in N (SOP: 4000)")
     p.add_argument("--astm-pushrod", action="store_true",
-                   help="BSJ pushrod 38 cm (ASTM F2267) instead of the study's 12.7 cm")
+                   help="BSJ joint 38 cm above the cage (ASTM F2267), = --joint-position astm")
+    p.add_argument("--joint-position", default=None, choices=("implant", "pushrod", "astm"),
+                   help="BSJ joint centre: implant (socket on the cage top, default), "
+                        "pushrod (the study's 12.7 cm pivot) or astm (38 cm)")
+    p.add_argument("--joint-height-mm", type=float, default=None,
+                   help="BSJ joint-centre height above the cage bottom in mm (overrides the position)")
+    p.add_argument("--joint-friction", type=float, default=None,
+                   help="BSJ joint friction coefficient (default 0.08)")
+    sph_run.add_arguments(p)
     p.add_argument("--sample-id", default=None, help="SB-<MMDD>-<NN>-<A|B> (default: today, 01, A)")
     p.add_argument("--coordinates", default=None, choices=("cartesian", "grood_suntay"),
                    help="coordinate setting for reporting the cage angles (BSJ: Cartesian)")
@@ -63,23 +77,43 @@ def _kwargs(args) -> dict:
             "speedup": args.speedup, "overwrite": args.overwrite,
             "tick_s": None if args.tick_ms is None else args.tick_ms * 1e-3,
             "preload_n": args.preload_n, "peak_n": args.peak_n, "sample": args.sample_id,
-            "rig_options": {"astm_pushrod": args.astm_pushrod}, "coordinates": args.coordinates}
+            "rig_options": _rig_options(args), "coordinates": args.coordinates}
+
+
+def _rig_options(args) -> dict:
+    o = {"specimen_options": sph_run.specimen_options(args),
+         "astm_pushrod": args.astm_pushrod, "joint_position": args.joint_position,
+         "joint_friction": args.joint_friction,
+         "joint_height_m": None if args.joint_height_mm is None else args.joint_height_mm * 1e-3}
+    if getattr(args, "setup", "bsj") == "fc":
+        given = [f for f, v in (("--astm-pushrod", args.astm_pushrod or None),
+                                ("--joint-position", args.joint_position),
+                                ("--joint-height-mm", args.joint_height_mm),
+                                ("--joint-friction", args.joint_friction)) if v is not None]
+        if given:
+            raise RigError(given[0], "given", "only with run bsj or compare (a BSJ joint option)")
+    return o
 
 
 def _status(summaries) -> int:
     return 3 if any(s["exit_status"] == "aborted" for s in summaries) else 0
 
 
+def _hooks(args) -> dict:
+    """--specimen sph: progress on stderr and the SPH fields into the run's files."""
+    return {"engine_hook": sph_run.SphRunHooks(args.peak_n)} if args.specimen == "sph" else {}
+
+
 def _run(args) -> int:
     from protocols.sop import run_sop
-    s = run_sop(args.setup, out=args.out, **_kwargs(args))
+    s = run_sop(args.setup, out=args.out, **_kwargs(args), **_hooks(args))
     print(json.dumps(s) if args.json else table({args.setup: s}))
     return _status([s])
 
 
 def _compare(args) -> int:
     from protocols.sop import compare
-    res = compare(out=args.out, **_kwargs(args))
+    res = compare(out=args.out, **_kwargs(args), **_hooks(args))
     print(json.dumps(res) if args.json else table(res))
     return _status(res.values())
 

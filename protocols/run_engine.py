@@ -211,6 +211,8 @@ class RunEngine:
         else:
             doc.update(action=EXIT_ACTION.get(res.exit_code, "abort"),
                        axis=AXES[res.detail] if 0 <= res.detail < 6 else None)
+        if getattr(res, "note", ""):
+            doc["diagnosis"] = res.note        # e.g. the SPH solver's own account
         self.emit("event", doc)
         self.rig.hold_all()
         if doc["action"] == "unload" and not self.unloaded:
@@ -221,7 +223,8 @@ class RunEngine:
         elif doc["action"] == ACTIONS[0]:
             self._finish("stopped", f"{doc['name']} in step {step_name!r}: stop and hold")
         else:
-            self._finish("aborted", f"{doc['name']} in step {step_name!r}")
+            why = f": {doc['diagnosis']}" if doc.get("diagnosis") else ""
+            self._finish("aborted", f"{doc['name']} in step {step_name!r}{why}")
 
     def _index_of_step(self, name: str) -> int:
         for i, m in enumerate(self.msgs):

@@ -69,6 +69,7 @@ def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Is
                    realtime_factor=sim / wall if wall > 0 else float("inf"),
                    out=None if out is None else str(out), sample_id=sid,
                    speedup=rig.m.clock.speedup, tick_s=rig.m.clock.tick_s)
+    summary.update(spec.run_info())        # SPH: particles, sph_steps, resolves, max_ke_ratio
     return summary
 
 

@@ -47,15 +47,19 @@ class RigCommands:
                tick_s: float | None = None, config: RigConfig | None = None,
                pushrod_length_m: float | None = None, joint_friction: float | None = None,
                astm_pushrod: bool = False, materials=None,
-               winkler_overrides: dict | None = None) -> "RigCommands":
+               winkler_overrides: dict | None = None, joint_position: str | None = None,
+               joint_height_m: float | None = None, specimen_options: dict | None = None
+               ) -> "RigCommands":
         """A rig with the `setup` fixture (fc | bsj) and a fresh specimen mounted."""
         cfg = config or load_config()
         if cfg.ilc:
             raise RigError("switches.ilc", True, "false (this rig has no ILC learner; the SOP runs with ILC off)")
-        fx = coupling(setup, cfg, pushrod_length_m, joint_friction, astm=astm_pushrod)
+        fx = coupling(setup, cfg, pushrod_length_m, joint_friction, astm=astm_pushrod,
+                      joint_position=joint_position, joint_height_m=joint_height_m)
         clock = Clock(cfg.tick_s if tick_s is None else tick_s, speedup)
         gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)
-        spec = make_specimen(specimen, material, fx, materials, winkler_overrides)
+        spec = make_specimen(specimen, material, fx, materials, winkler_overrides,
+                             **(specimen_options or {}))
         return cls(Machine(cfg, spec, gs, setup, clock), setup, material, specimen)
 
     # ------------------------------------------------------------------ helpers

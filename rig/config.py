@@ -19,6 +19,8 @@ from rig.axes import AXES, ROTATIONAL
 from rig.errors import RigError
 
 COORDINATES = ("cartesian", "grood_suntay")
+#: Where the BSJ joint centre can be (rig/fixtures.py).
+JOINT_POSITIONS = ("implant", "pushrod", "astm")
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,8 @@ class FixtureConfig:
     mass_kg: float
     com_m: tuple
     pushrod_length_m: float = 0.127
+    joint_position: str = "implant"      # implant | pushrod | astm (rig/fixtures.py)
+    implant_height_m: float = 0.010      # joint centre at the implant: the cage top
     joint_friction: float = 0.08
     ball_radius_m: float = 0.0127
     stick_angle_rad: float = 1e-4
@@ -99,8 +103,13 @@ def _fixture(t, name) -> FixtureConfig:
     com = _vec(tt, sec, "com_mm", -500.0, 500.0, 3) * 1e-3
     f = FixtureConfig(mass_kg=_num(tt, sec, "mass_kg", 0.0, 50.0), com_m=tuple(com))
     if name == "bsj":
+        pos = d.get("joint_position", "implant")
+        if pos not in JOINT_POSITIONS:
+            raise RigError(f"{sec}.joint_position", pos, " | ".join(JOINT_POSITIONS), "rig config")
         f = FixtureConfig(f.mass_kg, f.com_m,
                           pushrod_length_m=_num(tt, sec, "pushrod_length_mm", 1.0, 1000.0) * 1e-3,
+                          joint_position=pos,
+                          implant_height_m=_num(tt, sec, "implant_height_mm", 1.0, 100.0) * 1e-3,
                           joint_friction=_num(tt, sec, "joint_friction", 0.0, 1.0),
                           ball_radius_m=_num(tt, sec, "ball_radius_mm", 0.1, 100.0) * 1e-3,
                           stick_angle_rad=_num(tt, sec, "stick_angle_rad", 1e-7, 1e-2))

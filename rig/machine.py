@@ -21,7 +21,8 @@ from rig.axes import CAPACITY, DISPLACEMENT, FORCE
 from rig.clock import Clock
 from rig.config import RigConfig
 from rig.errors import RigError
-from rig.event_monitor import EXIT_RESOLVE, EXIT_STOP_REQUEST, EXIT_TIMEOUT, monitor_array
+from rig.event_monitor import (EXIT_RESOLVE, EXIT_SPECIMEN, EXIT_STOP_REQUEST, EXIT_TIMEOUT,
+                               monitor_array)
 from rig.loadcell import arrays as loadcell_arrays
 from rig.loadcell import auto_zero
 from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
@@ -46,6 +47,7 @@ class SegmentResult:
     detail: int
     ticks: int
     wall_s: float
+    note: str = ""             # the specimen's diagnosis when it failed
 
 
 class Machine:
@@ -221,4 +223,5 @@ class Machine:
         for a in range(6):
             self.setpoint[a] = wfs[a].value_at(tau_end)
         recorded = np.vstack(blocks) if blocks else np.zeros((0, NREC))
-        return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall)
+        note = self.specimen.diagnosis if code == EXIT_SPECIMEN else ""
+        return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall, note)

@@ -25,8 +25,12 @@ A specimen is a *foam model* wrapped in a *fixture coupling* (solver/specimen.py
   works for any foam model: it calls the foam only through the dispatch.
 
 To add a foam model: give it a FOAM_* code here, its kernel in its own module,
-one branch in `solver.dispatch.foam_wrench`, and register a builder by name in
-solver/factory.py (`register(name, builder)`). No rig file changes: the rig sees
+one branch in `solver.foams.foam_wrench`, and register a builder by name
+(`solver.registry.register(name, builder)`, builder(family, fixture, **options) ->
+Specimen) in the module that defines it; solver/factory.py imports that module so
+`make(name, ...)` finds it. A model solved outside the tick loop (SPH) needs no
+kernel of its own: it uses FOAM_PROXY (solver/proxy.py) and writes the X_* block in
+its `resolve`. No rig file changes: the rig sees
 `Specimen.respond / tangent / state / resolve` and the compiled handle
 `Specimen.kernel() -> (kind, par, state)` its tick loop passes to
 `solver.dispatch.respond(kind, par, state, pose, wrench) -> status`.
@@ -118,4 +122,5 @@ X_K = 12              # 36: tangent stiffness -dW/dpose row-major (SI)
 X_TRUST_T = 48        # trust radius in translation (m)
 X_TRUST_R = 49        # trust radius in rotation (rad)
 X_LAST = 50           # 6: the last cage pose the kernel was asked for (m, rad)
-NX_STATE = 56
+X_FAILED = 56         # 1 once the host solve failed (the kernel then returns STATUS_FAILED)
+NX_STATE = 57

@@ -1,7 +1,9 @@
-"""Specimens by name: `make(name, ...)`, the rig's one way to build one; a registry.
+"""Specimens by name: `make(name, ...)`, the rig's one way to build one.
 
-A specimen registers its builder with `register(name, builder)`; the builder takes
-`(family, fixture, **options)` and returns a `solver.specimen.Specimen`. Shipped:
+A specimen module registers its builder with `solver.registry.register(name,
+builder)` (re-exported here); the builder takes `(family, fixture, **options)` and
+returns a `solver.specimen.Specimen`. This module imports every shipped specimen
+module so they are all registered. Shipped:
 
 - `winkler`: the reduced Winkler bed in the given fixture coupling (FC weld or BSJ);
 - `linear`: a stiffness at the attachment point, always welded (the same K under
@@ -11,30 +13,19 @@ A specimen registers its builder with `register(name, builder)`; the builder tak
 """
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 
-from solver.errors import SpecimenError
 from solver.fixtures import FixtureCoupling
 from solver.linear import LinearFoam
+from solver.registry import make as _make
+from solver.registry import names, no_options, register
 from solver.specimen import Specimen
 from solver.winkler import WinklerParams, build_foam, load_params
+import solver.sph.specimen  # noqa: F401  (registers "sph")
 
 #: Small compression (m) at which the linear specimen's default stiffness is taken:
 #: every Winkler column in contact, all of them elastic.
 _LINEARISE_AT_M = 5e-6
-
-_BUILDERS: dict[str, Callable[..., Specimen]] = {}
-
-
-def register(name: str, builder: Callable[..., Specimen]) -> None:
-    """Make `make(name, ...)` build a specimen with `builder(family, fixture, **options)`."""
-    _BUILDERS[name] = builder
-
-
-def names() -> tuple[str, ...]:
-    return tuple(_BUILDERS)
 
 
 def winkler(family: str = "CF-Issa", fixture: FixtureCoupling | None = None,
@@ -52,19 +43,13 @@ def default_linear_stiffness(family: str = "CF-Issa") -> np.ndarray:
 
 
 def _winkler(family, fixture, materials=None, winkler_overrides=None, **options):
-    _no_options("winkler", options)
+    no_options("winkler", options)
     return winkler(family, fixture, load_params(overrides=winkler_overrides), materials)
 
 
 def _linear(family, fixture, materials=None, winkler_overrides=None, **options):
-    _no_options("linear", options)
+    no_options("linear", options)
     return Specimen(LinearFoam(default_linear_stiffness(family)), FixtureCoupling("fc"))
-
-
-def _no_options(name: str, options: dict) -> None:
-    for k, v in options.items():
-        if v is not None:
-            raise SpecimenError(k, v, f"not set: the {name} specimen takes no such option")
 
 
 register("winkler", _winkler)
@@ -72,13 +57,12 @@ register("linear", _linear)
 
 
 def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = None,
-         materials=None, winkler_overrides: dict | None = None, **options) -> Specimen:
-    """A fresh specimen by registered name (default options of each builder)."""
-    if name not in _BUILDERS:
-        raise SpecimenError("specimen", name, " | ".join(_BUILDERS))
-    return _BUILDERS[name](family, fixture or FixtureCoupling(), materials=materials,
-                           winkler_overrides=winkler_overrides, **options)
+         materials=None, winkler_overrides: dict | None = None, **options):
+    """A fresh specimen by registered name (solver/registry.py)."""
+    return _make(name, family, fixture, materials=materials, winkler_overrides=winkler_overrides,
+                 **options)
 
 
 #: Registered names at import (the CLI's choices).
 SPECIMENS = names()
+__all__ = ["make", "register", "names", "winkler", "default_linear_stiffness", "SPECIMENS"]

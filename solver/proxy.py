@@ -9,7 +9,8 @@ the trust radii. Each call extrapolates
 and returns STATUS_RESOLVE once |translation - P0| > X_TRUST_T or |rotation - P0| >
 X_TRUST_R (Euclidean norms of the translation and of the small-rotation vector); the
 host then re-equilibrates the real model at the committed cage pose (X_LAST) and
-writes the new P0, W0, K (solver/sph/specimen.py).
+writes the new P0, W0, K (solver/sph/specimen.py); a host solve that failed sets
+X_FAILED and the kernel answers STATUS_FAILED (the rig aborts and holds).
 """
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ import math
 
 from numba import njit
 
-from solver.codes import (STATUS_OK, STATUS_RESOLVE, X_K, X_LAST, X_P0, X_TRUST_R, X_TRUST_T,
-                          X_W0)
+from solver.codes import (STATUS_FAILED, STATUS_OK, STATUS_RESOLVE, X_FAILED, X_K, X_LAST, X_P0,
+                          X_TRUST_R, X_TRUST_T, X_W0)
 
 
 @njit(cache=True)
@@ -38,6 +39,8 @@ def foam_proxy(par, po, state, so, cp, commit, w):
     if commit:
         for i in range(6):
             state[so + X_LAST + i] = cp[i]
+    if state[so + X_FAILED] != 0.0:
+        return STATUS_FAILED
     if math.sqrt(dt) > state[so + X_TRUST_T] or math.sqrt(dr) > state[so + X_TRUST_R]:
         return STATUS_RESOLVE
     return STATUS_OK

@@ -126,7 +126,8 @@ class Specimen:
             self.resolve()
             status = _respond(self.kind, self.par, self.arrays, p, w)
         if status == STATUS_FAILED:
-            raise SpecimenError("pose", p.tolist(), "a pose the specimen can equilibrate")
+            why = f" ({self.diagnosis})" if self.diagnosis else ""
+            raise SpecimenError("pose", p.tolist(), "a pose the specimen can equilibrate" + why)
         self._pose[:] = p
         self._wrench[:] = w
         return w.copy()
@@ -164,6 +165,16 @@ class Specimen:
     def weak_side(self) -> int:
         """Sign of x of the weaker foam (rotation towards it is reported positive)."""
         return self.foam.weak_side
+
+    def run_info(self) -> dict:
+        """Run figures of a host-solved foam (SPH: particles, sph_steps, resolves,
+        max_ke_ratio); {} for foams solved in the kernel."""
+        return dict(self.foam.run_info()) if hasattr(self.foam, "run_info") else {}
+
+    @property
+    def diagnosis(self) -> str:
+        """Why the specimen failed (STATUS_FAILED), when its foam can say."""
+        return getattr(self.foam, "diagnosis", "")
 
     def describe(self) -> dict:
         """Parameters for run metadata (plain JSON-able values)."""

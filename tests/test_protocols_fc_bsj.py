@@ -54,17 +54,36 @@ def test_bsj_other_axes_hold_position_and_joint_limits_the_moment():
         assert np.abs(rec[:, C[f"pose_{ax}"]]).max() < 1e-6          # < 1 um
     for ax in ("AA", "FE", "IE"):
         assert np.abs(rec[:, C[f"pose_{ax}"]]).max() < 2e-5          # < 0.001 deg
-    fx = sop("bsj")[0]
     mu, r = 0.08, 0.0127
-    # the rig's FE moment is the joint's friction torque: |M| <= mu |F| r
-    assert fx["offaxis_max"]["my_nm"] <= mu * fx["peak_force_n"] * r
-    assert s["rotation_deg"] < 0.05
+    # the rig's FE moment is the joint's friction torque: |M| <= mu |F| r, |F| with the
+    # lateral force the foam puts on the tilting cage; 0.01 N.m is 2.5 sigma of the
+    # load cell's tick noise on My (rig.toml)
+    peak = np.vstack(col.blocks["peak"])[-1]
+    f = np.hypot(peak[C["load_Fx_n"]], peak[C["load_Fz_n"]])
+    assert s["offaxis_max"]["my_nm"] <= mu * f * r + 0.01
+
+
+def test_bsj_joint_position_sets_how_far_the_cage_can_tilt():
+    """Joint at the implant (default, 10 mm): the cage tilts by a fraction of a degree;
+    the study's 12.7 cm pushrod pivot locks it by geometry (a tilt needs 2.2 mm of cage
+    sliding per degree), ASTM's 38 cm even more; all well below FC. The position is
+    in the run metadata."""
+    implant = sop("bsj")[0]
+    pushrod, astm = (sop("bsj", rig_options=json.dumps({"joint_position": p}))[0]
+                     for p in ("pushrod", "astm"))
+    fc = sop("fc")[0]
+    assert 0.1 < implant["rotation_deg"] < 0.2 * fc["rotation_deg"]
+    assert implant["rotation_deg"] > 20 * pushrod["rotation_deg"] > 0.0
+    assert pushrod["rotation_deg"] > astm["rotation_deg"] > 0.0
+    # a tilt moves the cage bottom against the foam: the rig reads that as Fx
+    assert implant["offaxis_max"]["fx_n"] > 3 * pushrod["offaxis_max"]["fx_n"]
 
 
 def test_bsj_rotation_falls_with_joint_friction():
+    """At the implant the joint friction decides the tilt: 0.05 -> 0.15 locks it."""
     rot = [sop("bsj", 10.0, rig_options=json.dumps({"joint_friction": mu}))[0]["rotation_deg"]
-           for mu in (0.0, 0.3)]
-    assert rot[0] > 1.5 * rot[1] > 0.0
+           for mu in (0.0, 0.05, 0.15)]
+    assert rot[0] > rot[1] > 10 * rot[2] > 0.0
 
 
 def test_fc_shows_more_rotation_and_more_subsidence_than_bsj():

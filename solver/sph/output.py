@@ -88,11 +88,15 @@ def _vtk_array(name: str, data: np.ndarray) -> str:
 
 def write_vtu(path: str | Path, sim) -> Path:
     """Particles as VTK vertices in an UnstructuredGrid (.vtu) with all FIELDS."""
+    return write_vtu_fields(path, fields(sim))
+
+
+def write_vtu_fields(path: str | Path, f: dict[str, np.ndarray]) -> Path:
+    """Particles at f["position"] (m) as VTK vertices, every other array of f as point data."""
     path = Path(path)
     if path.suffix != ".vtu":
         raise SPHInputError("vtk path", str(path), "a file name ending in .vtu")
     path.parent.mkdir(parents=True, exist_ok=True)
-    f = fields(sim)
     n = f["position"].shape[0]
     point_data = "".join(_vtk_array(k, v) for k, v in f.items() if k != "position")
     types = np.ones(n, dtype=np.uint8).tobytes()  # VTK_VERTEX; VTK wants UInt8 here

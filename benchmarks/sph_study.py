@@ -1,0 +1,122 @@
+"""SPH specimen in the rig: one FC or BSJ SOP run, its curve and cost, as JSON.
+
+    .venv/bin/python benchmarks/sph_study.py fc 12 [--peak-n 4000] [--speedup 10]
+        [--trust-um 50] [--no-adapt] [--tag NAME]
+
+Writes benchmarks/results/sph_<setup>_<res>[_<tag>].json: the run summary, the axial
+subsidence (mm) and rotation (deg, + into the weak foam) at 1, 2, 3, 4 kN on the
+ramp (relative to the reference after the pre-load), the force where the rotation
+rate steepens most, whether rotation reverses, SPH steps, re-solves, wall times
+(SPH share) and the command line. The machine is shared: wall times are as measured.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from protocols.analysis import Collector
+from protocols.sop import run_sop
+from rig.layout import COLUMNS, REC_CAGE
+from solver.sph.specimen import SphOptions
+
+C = {n: i for i, n in enumerate(COLUMNS)}
+OUT = Path(__file__).parent / "results"
+
+
+def curve(col, weak_side):
+    rec = np.vstack(col.blocks["ramp"] + col.blocks.get("peak", []))
+    ref = np.asarray(col.snapshots["reference"]["cage_pose"])
+    fz = rec[:, C["load_Fz_n"]]
+    sub = -(rec[:, REC_CAGE + 2] - ref[2]) * 1e3
+    rot = np.degrees((rec[:, REC_CAGE + 4] - ref[4]) * weak_side)
+    return fz, sub, rot
+
+
+def at_forces(fz, sub, rot, forces=(1000.0, 2000.0, 3000.0, 4000.0)):
+    out = {}
+    top = np.maximum.accumulate(fz)
+    for f in forces:
+        if top[-1] < f - 5.0:
+            continue
+        k = int(np.argmax(top >= min(f, top[-1])))
+        out[f"{f / 1e3:g}kN"] = {"subsidence_mm": float(sub[k]), "rotation_deg": float(rot[k])}
+    return out
+
+
+def steepening(fz, rot):
+    """Force (N) where d(rotation)/d(force) jumps most (rotation binned on 100 N steps)."""
+    grid = np.arange(100.0, float(np.max(fz)), 100.0)
+    if grid.size < 4:
+        return None, False
+    top = np.maximum.accumulate(fz)
+    r = np.array([rot[int(np.argmax(top >= g))] for g in grid])
+    slope = np.diff(r) / np.diff(grid)
+    jump = np.diff(slope)
+    k = int(np.argmax(jump))
+    reverses = bool(np.any(np.diff(r) < -0.02))
+    return float(grid[k + 1]), reverses
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("setup", choices=("fc", "bsj"))
+    ap.add_argument("resolution", type=int)
+    ap.add_argument("--peak-n", type=float, default=4000.0)
+    ap.add_argument("--speedup", type=float, default=10.0)
+    ap.add_argument("--trust-um", type=float, default=50.0)
+    ap.add_argument("--no-adapt", action="store_true")
+    ap.add_argument("--speed-fraction", type=float, default=None)
+    ap.add_argument("--tag", default="")
+    a = ap.parse_args(argv)
+    kw = dict(resolution=a.resolution, trust_m=a.trust_um * 1e-6, trust_rad=a.trust_um * 1e-6 / 8e-3,
+              adapt=not a.no_adapt, trust_min_m=min(10e-6, a.trust_um * 1e-6),
+              trust_max_m=max(200e-6, a.trust_um * 1e-6))
+    if a.speed_fraction:
+        kw["speed_fraction"] = a.speed_fraction
+    o = SphOptions(**kw)
+    col = Collector()
+    seen = {}
+
+    def hook(engine):
+        seen["rig"] = engine.rig
+        t0 = time.time()
+
+        def cb(foam, rec):
+            if len(foam.records) % 10 == 0:
+                print(f"{a.setup} {a.resolution}: resolve {len(foam.records)} step {foam.sph_steps} "
+                      f"Fz {rec.wrench[2]:.0f} N wall {time.time() - t0:.0f} s", file=sys.stderr,
+                      flush=True)
+        engine.rig.m.specimen.foam.on_resolve = cb
+
+    t = time.perf_counter()
+    s = run_sop(a.setup, specimen="sph", speedup=a.speedup, peak_n=a.peak_n, subscribers=(col,),
+                rig_options={"specimen_options": {"sph_options": o}}, engine_hook=hook)
+    wall = time.perf_counter() - t
+    foam = seen["rig"].m.specimen.foam
+    fz, sub, rot = curve(col, foam.weak_side)
+    steep, rev = steepening(fz, rot)
+    res = {"command": "benchmarks/sph_study.py " + " ".join(sys.argv[1:] if argv is None else argv),
+           "summary": s, "at": at_forces(fz, sub, rot), "rotation_steepens_at_n": steep,
+           "rotation_reverses": rev, "wall_s": wall, "sph_wall_s": foam.wall_s,
+           "resolve_steps": [r.steps for r in foam.records],
+           "resolve_windows": [r.windows for r in foam.records],
+           "jump_n": [float(abs(r.jump[2])) for r in foam.records],
+           "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
+                     "rotation_deg": rot[::10].tolist()},
+           "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
+    name = f"sph_{a.setup}_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
+    (OUT / name).write_text(json.dumps(res, indent=1, default=float))
+    print(json.dumps({k: res[k] for k in ("at", "rotation_steepens_at_n", "rotation_reverses",
+                                          "wall_s", "sph_wall_s")}), flush=True)
+    print({k: s.get(k) for k in ("exit_status", "particles", "sph_steps", "resolves",
+                                 "max_ke_ratio")})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

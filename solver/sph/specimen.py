@@ -1,0 +1,402 @@
+"""The SPH specimen behind the seam: the foam sandwich and the rigid cage, as a tangent proxy.
+
+The rig's 1 kHz tick loop cannot afford an SPH solve per tick, and need not: the
+SPH answer only changes when the cage has moved. So the tick loop sees a tangent
+proxy (solver/proxy.py: committed cage pose P0, the SPH wrench W0 there, a 6x6
+tangent K, a trust region) and asks for a re-solve (STATUS_RESOLVE) once the cage
+pose leaves the region. `SphFoam.resolve` then drives the SPH cage (a prescribed
+rigid body, solver/sph/bodies.py) from where it is to the committed pose at a
+quasi-static pace (a fraction of the foam's P-wave speed, as the solver's own
+drivers do), holds it until the contact wrench and the kinetic/internal energy
+ratio have settled, and writes the new P0, W0 and a secant (Broyden) update of K.
+The wrench jump at each re-solve (SPH wrench minus the proxy's extrapolation) is
+the proxy's error estimate: the trust region halves when the jump exceeds
+`jump_tolerance` of the load, and grows by half when it stays below a quarter of it.
+
+The cage's pose is what the fixture coupling makes it (solver/dispatch.py): under
+the FC weld the rig pose, under the BSJ joint the pose the joint's moment balance
+gives on the proxy; the SPH then answers at exactly that pose. Lengths m, angles
+rad, forces N, SI throughout; the cage's bottom-face centre relative to its
+zero-load position on the foam's top surface (z = 0, the SPH rig frame).
+
+Fields for output: density, plastic strain and positions at snapshots: whenever
+the rig asks for the specimen's state (the plan's reference/peak/end snapshots)
+and each time the axial load passes a whole kN (`snapshots`).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.codes import (FOAM_PROXY, NX_STATE, X_FAILED, X_K, X_P0, X_TRUST_R, X_TRUST_T,
+                          X_W0)
+from solver.errors import SpecimenError
+from solver.fixtures import FixtureCoupling
+from solver.materials import foam_pair
+from solver.registry import register
+from solver.specimen import Specimen
+
+from .bodies import cage, rotation_exp, rotation_log
+from .drivers import DAMPING_RATIO, SPEED_FRACTION, effective_wave_speed, quasi_static_damping
+from .errors import SimulationError
+from .geometry import foam_sandwich
+from .integrator import Simulation
+from .output import fields as sph_fields
+
+#: Particles per edge the rig's SPH specimen takes: below 6 the 12 mm side of the
+#: cage spans fewer than 3 particles; the upper end is then set by memory.
+RESOLUTION_RANGE = (6, 256)
+#: Cube edges the fixture's tube holds (m): the tested 22.4 mm cube and the study's
+#: 25.4 mm FE cube (within 0.05 mm).
+EDGES_M = (22.4e-3, 25.4e-3)
+CAGE_SIZE_M = (16e-3, 12e-3, 10e-3)
+CAGE_DENSITY_KG_M3 = 4430.0          # Ti-6Al-4V
+#: Memory per particle (bytes) of a Simulation with its neighbour list (~80
+#: neighbours, int64), ghosts, checkpoint copy and work arrays: measured ~2.6 kB at
+#: 16^3 and 24^3 (RSS growth over particle count), rounded up.
+BYTES_PER_PARTICLE = 4096
+#: Lever (m) that puts rotations on the scale of translations (the cage's half
+#: length): secant updates and move lengths use translation + LEVER x rotation.
+LEVER_M = 8e-3
+
+
+@dataclass(frozen=True)
+class SphOptions:
+    """Options of the SPH specimen (SI). Defaults are documented choices, see the fields."""
+
+    resolution: int = 12                 # particles per cube edge
+    edge_m: float = 22.4e-3              # cube edge: 22.4e-3 (tested) or 25.4e-3 (study's FE)
+    weak_side: str = "-x"                # where the 20 PCF half is
+    friction: float = 0.15               # foam-cage and foam-wall friction
+    trust_m: float = 50e-6               # initial trust radius in translation (m)
+    trust_rad: float = 6e-3              # initial trust radius in rotation (rad, 0.34 deg;
+                                         # = trust_m / LEVER_M: the same edge travel)
+    trust_min_m: float = 10e-6           # the region never shrinks below / grows above
+    trust_max_m: float = 200e-6
+    adapt: bool = True                   # size the region by the wrench jumps
+    jump_tolerance: float = 0.02         # of max(|Fz|, jump_floor_n)
+    jump_floor_n: float = 50.0
+    speed_fraction: float = SPEED_FRACTION   # cage pace between resolves / P-wave speed
+    damping_ratio: float = DAMPING_RATIO
+    settle_window_transits: float = 1.0  # wrench averaged over one P-wave transit
+    settle_max_windows: int = 8
+    settle_tolerance: float = 0.01       # window-to-window change, of max(|F|, jump_floor_n);
+                                         # the next change is ~1/4 of it (geometric decay)
+    ke_ratio_max: float = 0.05           # settled only below this kinetic/internal ratio
+
+
+def check_options(o: SphOptions) -> None:
+    """Named errors before anything is allocated (CLI flags in the field names)."""
+    lo, hi = RESOLUTION_RANGE
+    r = o.resolution
+    if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or not lo <= r <= hi:
+        raise SpecimenError("--resolution", r, f"an integer in [{lo}, {hi}] particles per edge")
+    if not any(abs(o.edge_m - e) <= 0.05e-3 for e in EDGES_M):
+        raise SpecimenError("--edge-mm", round(o.edge_m * 1e3, 3),
+                            " | ".join(f"{e * 1e3:g}" for e in EDGES_M)
+                            + " (the cubes the fixture's tube holds)")
+    need = memory_needed_bytes(r)
+    have = available_memory_bytes()
+    if have is not None and need > 0.8 * have:
+        raise SpecimenError("--resolution", r,
+                            f"a count that fits in memory: {r}^3 = {r ** 3} particles need "
+                            f"~{need / 2 ** 30:.1f} GiB, {have / 2 ** 30:.1f} GiB available")
+    for name, v in (("trust_m", o.trust_m), ("trust_rad", o.trust_rad),
+                    ("trust_min_m", o.trust_min_m), ("trust_max_m", o.trust_max_m),
+                    ("speed_fraction", o.speed_fraction), ("jump_tolerance", o.jump_tolerance)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise SpecimenError(f"sph.{name}", v, "a finite number > 0")
+    if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
+        raise SpecimenError("sph.trust_m", o.trust_m, f"[{o.trust_min_m:g}, {o.trust_max_m:g}] m")
+
+
+def memory_needed_bytes(resolution: int) -> int:
+    return int(resolution) ** 3 * BYTES_PER_PARTICLE
+
+
+def available_memory_bytes() -> int | None:
+    """MemAvailable of /proc/meminfo (bytes), None where there is none."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def initial_tangent(weak, strong, edge_m: float) -> np.ndarray:
+    """A first 6x6 tangent (SI) for the proxy before any SPH answer: confined columns
+    of each half under the cage footprint (axial, tilt), shear of the foam depth
+    (lateral, torsion). Only a starting guess: the secant updates replace it along
+    every direction the cage moves."""
+    a, b, _ = CAGE_SIZE_M
+    area = a * b
+    m_mean = 0.5 * (weak.p_wave_modulus_pa + strong.p_wave_modulus_pa)
+    g_mean = 0.5 * (weak.shear_modulus_pa + strong.shear_modulus_pa)
+    K = np.zeros((6, 6))
+    K[0, 0] = K[1, 1] = g_mean * area / edge_m
+    K[2, 2] = m_mean * area / edge_m
+    K[3, 3] = m_mean * a * b ** 3 / 12.0 / edge_m
+    K[4, 4] = m_mean * b * a ** 3 / 12.0 / edge_m
+    K[5, 5] = g_mean * area * (a * a + b * b) / 12.0 / edge_m
+    return K
+
+
+@dataclass
+class ResolveRecord:
+    """One re-solve: the cage pose (m, rad), the SPH wrench (N, N.m), the proxy's
+    wrench jump there (N, N.m), SPH steps, settle windows and the KE ratio."""
+
+    pose: np.ndarray
+    wrench: np.ndarray
+    jump: np.ndarray
+    steps: int
+    windows: int
+    ke_ratio: float
+    wall_s: float
+
+
+@dataclass
+class FieldSnapshot:
+    label: str
+    force_n: float
+    cage_pose: np.ndarray
+    fields: dict = field(default_factory=dict)
+
+
+class SphFoam:
+    """The SPH foam sandwich and cage as a host-solved foam model (FOAM_PROXY)."""
+
+    name = "sph"
+    kind = FOAM_PROXY
+
+    def __init__(self, family: str = "CF-Issa", options: SphOptions | None = None):
+        self.options = o = options or SphOptions()
+        check_options(o)
+        self.family = family
+        self.weak, self.strong = foam_pair(family)
+        self.K0 = initial_tangent(self.weak, self.strong, o.edge_m)
+        self.on_resolve = None            # callback(SphFoam, ResolveRecord) for progress
+        self._build()
+
+    # ------------------------------------------------------------ set-up
+    def _build(self) -> None:
+        o = self.options
+        model = foam_sandwich(o.resolution, self.family, o.edge_m, o.weak_side,
+                              friction=o.friction)
+        a, b, h = CAGE_SIZE_M
+        mass = CAGE_DENSITY_KG_M3 * a * b * h
+        self._from = np.zeros(6)          # SPH cage pose at the start of the current move
+        self._to = np.zeros(6)
+        self._t0 = 0.0
+        self._t1 = 0.0
+        self.body = cage((0.0, 0.0, 0.0), size=CAGE_SIZE_M, friction=o.friction,
+                         motion="prescribed", mass=mass, path=self._path)
+        self.model = model
+        self.sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[self.body],
+                              domain=model.domain,
+                              damping_per_s=quasi_static_damping(model, o.damping_ratio))
+        self.wave_speed = effective_wave_speed(model)
+        self.transit_s = o.edge_m / self.wave_speed
+        self.records: list[ResolveRecord] = []
+        self.snapshots: list[FieldSnapshot] = []
+        self.diagnosis = ""
+        self.max_ke_ratio = 0.0
+        self.wall_s = 0.0
+        self._next_kn = 1
+        self._state_calls = 0
+
+    def _path(self, t: float):
+        """Prescribed cage pose at SPH time t: linear from _from to _to over [_t0, _t1]."""
+        if t >= self._t1 or self._t1 <= self._t0:
+            p = self._to
+        else:
+            f = max(0.0, (t - self._t0) / (self._t1 - self._t0))
+            p = self._from + f * (self._to - self._from)
+        return p[:3].copy(), rotation_exp(p[3:])
+
+    @property
+    def particles(self) -> int:
+        return int(self.sim.p.n)
+
+    @property
+    def sph_steps(self) -> int:
+        return int(self.sim.steps)
+
+    @property
+    def weak_side(self) -> int:
+        return -1 if self.options.weak_side == "-x" else 1
+
+    # ------------------------------------------------------------ seam
+    def parameters(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def initial_state(self) -> np.ndarray:
+        b = np.zeros(NX_STATE)
+        b[X_K:X_K + 36] = self.K0.ravel()
+        b[X_TRUST_T] = self.options.trust_m
+        b[X_TRUST_R] = self.options.trust_rad
+        return b
+
+    def reset(self, block: np.ndarray) -> None:
+        """A fresh specimen (the rig mounts it): rebuild the SPH only if it was used."""
+        if self.sim.steps:
+            self._build()
+        block[:] = self.initial_state()
+
+    def resolve(self, block: np.ndarray, cage_pose: np.ndarray) -> None:
+        """Re-equilibrate the SPH at `cage_pose` and rewrite the proxy block (X_*)."""
+        if block[X_FAILED]:
+            return
+        o = self.options
+        t_wall = time.perf_counter()
+        p_old = block[X_P0:X_P0 + 6].copy()
+        w_old = block[X_W0:X_W0 + 6].copy()
+        K = block[X_K:X_K + 36].reshape(6, 6).copy()
+        predicted = w_old - K @ (cage_pose - p_old)
+        steps0 = self.sim.steps
+        try:
+            w, windows, ke = self._equilibrate(cage_pose)
+        except SimulationError as err:
+            self.diagnosis = f"SPH solve failed at cage pose {np.round(cage_pose, 7).tolist()}: {err}"
+            block[X_FAILED] = 1.0
+            self.wall_s += time.perf_counter() - t_wall
+            return
+        jump = w - predicted
+        s = cage_pose - p_old
+        scale = np.array([1.0, 1.0, 1.0, LEVER_M, LEVER_M, LEVER_M])
+        ss = s * scale
+        norm2 = float(ss @ ss)
+        if norm2 > 0.0:
+            # Broyden's secant update in scaled coordinates: K s = -(w - w_old) afterwards
+            Ks = K / scale[None, :]
+            Ks += np.outer(-(w - w_old) - Ks @ ss, ss) / norm2
+            K = Ks * scale[None, :]
+        block[X_P0:X_P0 + 6] = cage_pose
+        block[X_W0:X_W0 + 6] = w
+        block[X_K:X_K + 36] = K.ravel()
+        if o.adapt:
+            self._size_region(block, jump, w)
+        wall = time.perf_counter() - t_wall
+        self.wall_s += wall
+        rec = ResolveRecord(cage_pose.copy(), w.copy(), jump, self.sim.steps - steps0, windows,
+                            ke, wall)
+        self.records.append(rec)
+        if abs(w[2]) > o.jump_floor_n:
+            self.max_ke_ratio = max(self.max_ke_ratio, ke)
+        while w[2] >= 1000.0 * self._next_kn:
+            self._snapshot(f"{self._next_kn} kN", w[2], cage_pose)
+            self._next_kn += 1
+        if self.on_resolve is not None:
+            self.on_resolve(self, rec)
+
+    def _size_region(self, block, jump, w) -> None:
+        o = self.options
+        scale_f = max(abs(w[2]), o.jump_floor_n)
+        err = max(np.linalg.norm(jump[:3]) / scale_f,
+                  np.linalg.norm(jump[3:]) / (scale_f * LEVER_M)) / o.jump_tolerance
+        f = 0.5 if err > 1.0 else (1.5 if err < 0.25 else 1.0)
+        t = min(max(block[X_TRUST_T] * f, o.trust_min_m), o.trust_max_m)
+        ratio = t / block[X_TRUST_T]
+        block[X_TRUST_T] = t
+        block[X_TRUST_R] = block[X_TRUST_R] * ratio
+
+    def _equilibrate(self, target: np.ndarray) -> tuple[np.ndarray, int, float]:
+        """Move the SPH cage to `target` at the quasi-static pace, then hold until the
+        window-mean wrench settles; returns (wrench, windows, KE ratio at the end)."""
+        o = self.options
+        sim = self.sim
+        cur = np.concatenate([self.body.position, rotation_log(self.body.rotation)])
+        d = target - cur
+        length = float(np.linalg.norm(d[:3]) + LEVER_M * np.linalg.norm(d[3:]))
+        speed = o.speed_fraction * self.wave_speed
+        self._from, self._to = cur, target.copy()
+        self._t0 = sim.t
+        self._t1 = sim.t + length / speed
+        while sim.t < self._t1:
+            sim.step()
+        window = o.settle_window_transits * self.transit_s
+        prev = None
+        w = np.zeros(6)
+        ke = 0.0
+        for k in range(1, o.settle_max_windows + 1):
+            w, ke = self._window_mean(window)
+            tol = o.settle_tolerance * max(abs(w[2]), o.jump_floor_n)
+            # out of contact there is no internal energy to compare the kinetic with
+            loaded = abs(w[2]) > o.jump_floor_n
+            settled = prev is not None and np.all(np.abs(w[:3] - prev[:3]) <= tol) and \
+                np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M) and \
+                (ke <= o.ke_ratio_max or not loaded)
+            if settled:
+                return w, k, ke
+            prev = w
+        return w, o.settle_max_windows, ke
+
+    def _window_mean(self, duration: float) -> tuple[np.ndarray, float]:
+        """Mean contact wrench of the particles on the cage about its bottom-face centre
+        over `duration` (s) of SPH time, and the KE ratio at its end."""
+        sim = self.sim
+        acc = np.zeros(6)
+        n = 0
+        t_end = sim.t + duration
+        while sim.t < t_end:
+            sim.step()
+            acc += self.body.wrench_about(self.body.position)
+            n += 1
+        return acc / max(n, 1), sim.ke_ratio()
+
+    # ------------------------------------------------------------ output
+    def _snapshot(self, label: str, force_n: float, cage_pose) -> None:
+        f = sph_fields(self.sim)
+        self.snapshots.append(FieldSnapshot(label, float(force_n), np.asarray(cage_pose).copy(),
+                                            {k: f[k] for k in ("position", "density",
+                                                               "plastic_strain")}))
+
+    def fields_of(self, block: np.ndarray) -> dict:
+        """Scalars for the rig's snapshot documents; the particle fields are kept in
+        `snapshots` (written by protocols/sph_run.py)."""
+        self._state_calls += 1
+        self._snapshot(f"state {self._state_calls}", float(block[X_W0 + 2]),
+                       block[X_P0:X_P0 + 6])
+        return {"sph_steps": self.sph_steps, "resolves": len(self.records),
+                "trust_radius_m": float(block[X_TRUST_T])}
+
+    def run_info(self) -> dict:
+        """The run figures the CLI adds to its JSON."""
+        return {"particles": self.particles, "sph_steps": self.sph_steps,
+                "resolves": len(self.records), "max_ke_ratio": self.max_ke_ratio,
+                "sph_wall_s": self.wall_s}
+
+    def describe(self) -> dict:
+        o = self.options
+        d = {"name": self.name, "material_family": self.family, "weak_material": self.weak.name,
+             "strong_material": self.strong.name, "particles": self.particles,
+             "dx_m": float(self.model.dx), "transit_s": self.transit_s}
+        d.update({k: getattr(o, k) for k in o.__dataclass_fields__})
+        return d
+
+
+def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrides=None,
+          resolution: int | None = None, edge_mm: float | None = None,
+          sph_options: SphOptions | None = None, **rest) -> Specimen:
+    """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4."""
+    for k, v in (("materials", materials), ("winkler_overrides", winkler_overrides), *rest.items()):
+        if v is not None:
+            raise SpecimenError(k, v, "not set: the sph specimen takes no such option")
+    o = sph_options or SphOptions()
+    kw = {}
+    if resolution is not None:
+        kw["resolution"] = resolution
+    if edge_mm is not None:
+        kw["edge_m"] = float(edge_mm) * 1e-3
+    if kw:
+        o = SphOptions(**{**{k: getattr(o, k) for k in o.__dataclass_fields__}, **kw})
+    return Specimen(SphFoam(family, o), fixture)
+
+
+register("sph", build)

@@ -1,0 +1,87 @@
+"""The SPH specimen behind the seam: tangent proxy, re-solves, failures, and the rig runs."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from protocols.analysis import Collector
+from protocols.recording import documents, open_run, run_status
+from protocols.sop import run_sop
+from rig.layout import COLUMNS, REC_CAGE
+from solver.codes import X_K, X_P0, X_W0
+from solver.factory import make
+from solver.fixtures import FixtureCoupling
+from solver.sph.specimen import SphOptions
+
+C = {n: i for i, n in enumerate(COLUMNS)}
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "protocols.cli", *args], capture_output=True,
+                          text=True, timeout=900)
+
+
+@pytest.mark.parametrize("args, flag, says", [
+    (("--resolution", "3"), "--resolution", "[6, 256]"),
+    (("--edge-mm", "30"), "--edge-mm", "22.4 | 25.4"),
+    (("--resolution", "256"), "--resolution", "GiB available"),
+])
+def test_bad_sph_input_is_named_before_anything_is_allocated(args, flag, says):
+    r = cli("run", "fc", "--specimen", "sph", *args)
+    assert r.returncode == 2 and flag in r.stderr and says in r.stderr, r.stderr
+
+
+def test_sph_options_with_another_specimen_are_refused():
+    r = cli("run", "fc", "--resolution", "8")
+    assert r.returncode == 2 and "--resolution" in r.stderr and "--specimen sph" in r.stderr
+
+
+def test_resolve_answers_the_sph_wrench_and_a_secant_tangent():
+    """Outside the trust region the specimen re-solves: the wrench it then returns at the
+    committed pose is the SPH's, and the secant update makes the tangent reproduce the
+    last two SPH answers exactly (K s = -(w2 - w1))."""
+    sp = make("sph", "CF-Issa", FixtureCoupling("fc"), resolution=6)
+    foam = sp.foam
+    w1 = sp.respond(np.array([0.0, 0.0, -6e-5, 0.0, 0.0, 0.0]))
+    assert len(foam.records) == 1 and foam.sph_steps > 0
+    assert w1 == pytest.approx(foam.records[-1].wrench, rel=1e-12)
+    assert w1[2] > 0.0                     # compression pushes the rig up
+    p2 = np.array([0.0, 0.0, -1.2e-4, 0.0, 0.0, 0.0])
+    w2 = sp.respond(p2)
+    b = sp.foam_block()
+    K = b[X_K:X_K + 36].reshape(6, 6)
+    assert b[X_P0:X_P0 + 6] == pytest.approx(p2) and b[X_W0:X_W0 + 6] == pytest.approx(w2)
+    assert K @ (p2 - [0, 0, -6e-5, 0, 0, 0]) == pytest.approx(-(w2 - w1), rel=1e-9, abs=1e-9)
+    # deeper is stiffer in compression: twice the depth, at least 1.5 x the force
+    assert w2[2] > 1.5 * w1[2]
+    info = sp.run_info()
+    assert info["particles"] == 216 and info["resolves"] == 2 and info["max_ke_ratio"] < 0.05
+
+
+def test_sph_blow_up_stops_the_run_with_the_solvers_diagnosis(tmp_path):
+    """A real blow-up (the SPH time step forced 30 x past its stable value at the first
+    re-solve): the rig aborts and holds, the reason is the solver's diagnosis, and the
+    file keeps every sample the run made."""
+    out = tmp_path / "blow.h5"
+    col = Collector()
+    seen = {}
+
+    def hook(engine):
+        foam = engine.rig.m.specimen.foam
+        seen["rig"] = engine.rig
+        foam.sim.fixed_dt = 30.0 * foam.sim.dt
+
+    s = run_sop("fc", specimen="sph", speedup=20.0, peak_n=200.0, out=out, subscribers=(col,),
+                rig_options={"specimen_options": {"resolution": 6}}, engine_hook=hook)
+    assert s["exit_status"] == "aborted"
+    assert [e["name"] for e in s["events"]] == ["specimen_failed"]
+    with open_run(out) as f:
+        status = run_status(f)
+        assert "SPH" in status["reason"] and "kinetic energy" in status["reason"]
+        ev = documents(f, "events")[-1]
+        assert "SPH step" in ev["diagnosis"]
+        n_file = f["recorded"].shape[0]
+    n_col = sum(len(b) for blocks in col.blocks.values() for b in blocks)
+    assert n_file == n_col > 0
+    assert (seen["rig"].m.modes() == 0).all()          # held: every axis in displacement
