@@ -123,4 +123,5 @@ X_TRUST_T = 48        # trust radius in translation (m)
 X_TRUST_R = 49        # trust radius in rotation (rad)
 X_LAST = 50           # 6: the last cage pose the kernel was asked for (m, rad)
 X_FAILED = 56         # 1 once the host solve failed (the kernel then returns STATUS_FAILED)
-NX_STATE = 57
+X_TRUST_F = 57        # trust radius in force: |F - W0[0:3]| (N); 0 = none
+NX_STATE = 58

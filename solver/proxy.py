@@ -7,7 +7,9 @@ the trust radii. Each call extrapolates
     w = W0 - K (cage pose - P0)
 
 and returns STATUS_RESOLVE once |translation - P0| > X_TRUST_T or |rotation - P0| >
-X_TRUST_R (Euclidean norms of the translation and of the small-rotation vector); the
+X_TRUST_R (Euclidean norms of the translation and of the small-rotation vector), or
+the extrapolated force has changed by more than X_TRUST_F (a region in load: the
+tangent is least known where the response is most nonlinear, at first contact); the
 host then re-equilibrates the real model at the committed cage pose (X_LAST) and
 writes the new P0, W0, K (solver/sph/specimen.py); a host solve that failed sets
 X_FAILED and the kernel answers STATUS_FAILED (the rig aborts and holds).
@@ -19,18 +21,21 @@ import math
 from numba import njit
 
 from solver.codes import (STATUS_FAILED, STATUS_OK, STATUS_RESOLVE, X_FAILED, X_K, X_LAST, X_P0,
-                          X_TRUST_R, X_TRUST_T, X_W0)
+                          X_TRUST_F, X_TRUST_R, X_TRUST_T, X_W0)
 
 
 @njit(cache=True)
 def foam_proxy(par, po, state, so, cp, commit, w):
     dt = 0.0
     dr = 0.0
+    df = 0.0
     for i in range(6):
         acc = state[so + X_W0 + i]
         for j in range(6):
             acc -= state[so + X_K + 6 * i + j] * (cp[j] - state[so + X_P0 + j])
         w[i] = acc
+        if i < 3:
+            df += (acc - state[so + X_W0 + i]) ** 2
         d = cp[i] - state[so + X_P0 + i]
         if i < 3:
             dt += d * d
@@ -42,5 +47,7 @@ def foam_proxy(par, po, state, so, cp, commit, w):
     if state[so + X_FAILED] != 0.0:
         return STATUS_FAILED
     if math.sqrt(dt) > state[so + X_TRUST_T] or math.sqrt(dr) > state[so + X_TRUST_R]:
+        return STATUS_RESOLVE
+    if state[so + X_TRUST_F] > 0.0 and math.sqrt(df) > state[so + X_TRUST_F]:
         return STATUS_RESOLVE
     return STATUS_OK

@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from solver.codes import (FOAM_PROXY, NX_STATE, X_FAILED, X_K, X_P0, X_TRUST_R, X_TRUST_T,
-                          X_W0)
+from solver.codes import (FOAM_PROXY, NX_STATE, X_FAILED, X_K, X_P0, X_TRUST_F, X_TRUST_R,
+                          X_TRUST_T, X_W0)
 from solver.errors import SpecimenError
 from solver.fixtures import FixtureCoupling
 from solver.materials import foam_pair
@@ -76,6 +76,8 @@ class SphOptions:
                                          # = trust_m / LEVER_M: the same edge travel)
     trust_min_m: float = 10e-6           # the region never shrinks below / grows above
     trust_max_m: float = 200e-6
+    trust_force_fraction: float = 0.15   # re-solve once the proxy's force has changed by
+                                         # this share of max(|F0|, jump_floor_n)
     adapt: bool = True                   # size the region by the wrench jumps
     jump_tolerance: float = 0.02         # of max(|Fz|, jump_floor_n)
     jump_floor_n: float = 50.0
@@ -241,6 +243,7 @@ class SphFoam:
         b[X_K:X_K + 36] = self.K0.ravel()
         b[X_TRUST_T] = self.options.trust_m
         b[X_TRUST_R] = self.options.trust_rad
+        b[X_TRUST_F] = self.options.trust_force_fraction * self.options.jump_floor_n
         return b
 
     def reset(self, block: np.ndarray) -> None:
@@ -280,6 +283,8 @@ class SphFoam:
         block[X_P0:X_P0 + 6] = cage_pose
         block[X_W0:X_W0 + 6] = w
         block[X_K:X_K + 36] = K.ravel()
+        block[X_TRUST_F] = o.trust_force_fraction * max(float(np.linalg.norm(w[:3])),
+                                                        o.jump_floor_n)
         if o.adapt:
             self._size_region(block, jump, w)
         wall = time.perf_counter() - t_wall
