@@ -32,6 +32,7 @@ from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRA
                         SEG_SETTLE_TOL, SEG_SPEEDUP, SEG_T0, SEG_TAU0, SEG_WFEND)
 from rig.servo import encoder
 from rig.tick_loop import run_segment
+from solver.errors import SpecimenError
 from rig.waveform import Waveform, hold, pack
 
 #: The tick loop returns to Python at least this often (rig s) to stream data.
@@ -210,6 +211,12 @@ class Machine:
                 # it re-equilibrates at the committed pose, the loop goes on from there
                 self.resolves += 1
                 self.specimen.resolve()
+                # the load cell's next reading is the re-solved wrench at this pose, not
+                # the proxy's extrapolation that left the region (commits the same pose)
+                try:
+                    self.wspec[:] = self.specimen.respond(self.ax[:, AX_X].copy())
+                except SpecimenError:
+                    pass        # a failed re-solve: the next tick reports it, the rig aborts
             elif code != EXIT_TIMEOUT:
                 break
         wall = time.perf_counter() - t0
