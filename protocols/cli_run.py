@@ -21,6 +21,7 @@ from protocols.material_options import add_material_options, foam_choice_from_ar
 from protocols.outcomes import EXIT_CODES_HELP, exit_code
 from protocols.outputs import OutputError, check_file, check_folder, prepare, prepare_folder
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
+from protocols import sph_run
 from solver.factory import SPECIMENS
 
 SETUPS = ("fc", "bsj")
@@ -37,7 +38,11 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
         ("exit_status", "exit status", "{}"),
         ("sim_s", "rig time (s)", "{:.1f}"),
         ("wall_s", "wall time (s)", "{:.3f}"),
-        ("realtime_factor", "real-time factor (x)", "{:.0f}"))
+        ("realtime_factor", "real-time factor (x)", "{:.0f}"),
+        ("particles", "SPH particles", "{}"),
+        ("sph_steps", "SPH steps", "{}"),
+        ("resolves", "SPH re-solves", "{}"),
+        ("max_ke_ratio", "SPH max kinetic/internal energy", "{:.2g}"))
 
 #: Python argument / plan field -> the CLI flag that sets it (error messages name the flag).
 FLAGS = {"peak_n": "--peak-n", "preload_n": "--preload-n", "cycle_hz": "--cycle-hz",
@@ -81,8 +86,20 @@ def add_run_options(p, *, compare: bool) -> None:
                    help=f"ramp rate as one cycle's frequency in Hz: the ramp lasts 1/f s "
                         f"(default: {SOP_CYCLE_FREQUENCY_HZ:g})")
     p.add_argument("--astm-pushrod", action="store_true",
-                   help="BSJ only: 38 cm pushrod (ASTM F2267) instead of the study's 12.7 cm "
-                        "(default: 12.7 cm)" + ("; applies to the BSJ run" if compare else ""))
+                   help="BSJ only: joint centre 38 cm above the cage (ASTM F2267), the same as "
+                        "--joint-position astm" + ("; applies to the BSJ run" if compare else ""))
+    p.add_argument("--joint-position", default=None, type=_lower,
+                   choices=("implant", "pushrod", "astm"),
+                   help="BSJ only: joint centre at the implant (a socket on the cage top, "
+                        "10 mm above its bottom; default), pushrod (the study's 12.7 cm pivot) "
+                        "or astm (38 cm)")
+    p.add_argument("--joint-height-mm", type=float, default=None,
+                   help="BSJ only: joint-centre height above the cage bottom in mm (overrides "
+                        "--joint-position; default: from the position)")
+    p.add_argument("--joint-friction", type=float, default=None,
+                   help="BSJ only: joint Coulomb friction coefficient (default: 0.08, an "
+                        "assumption: lubricated steel on steel)")
+    sph_run.add_arguments(p)
     p.add_argument("--sample-id", default=None,
                    help="SB-<MMDD>-<NN>-<A|B> (default: today, 01, A)")
     p.add_argument("--coordinates", default=None, type=_lower, choices=("cartesian", "grood_suntay"),
@@ -148,13 +165,21 @@ def check_run_args(args, setups) -> RunRequest:
                               "--specimen winkler (the linear stand-in has the shipped "
                               "family's stiffness, no foam halves)")
         rig_options["materials"] = choice.materials
-    if args.astm_pushrod:
-        if "bsj" not in setups:
-            raise ConfigError("--astm-pushrod", True, "run bsj or compare (the FC set-up has "
-                              "no pushrod)")
-        if "fc" in setups:
-            notes.append("--astm-pushrod: applies to the BSJ run (the FC set-up has no pushrod)")
-        rig_options["astm_pushrod"] = True
+    joint = [(f, v) for f, v in (("--astm-pushrod", args.astm_pushrod or None),
+                                 ("--joint-position", args.joint_position),
+                                 ("--joint-height-mm", args.joint_height_mm),
+                                 ("--joint-friction", args.joint_friction)) if v is not None]
+    if joint and "bsj" not in setups:
+        raise ConfigError(joint[0][0], joint[0][1], "run bsj or compare (a BSJ joint option; "
+                          "the FC set-up has no joint)")
+    if joint and "fc" in setups:
+        notes.append(", ".join(f for f, _ in joint) + ": applies to the BSJ run (the FC "
+                     "set-up has no joint)")
+    rig_options.update(
+        astm_pushrod=args.astm_pushrod, joint_position=args.joint_position,
+        joint_friction=args.joint_friction,
+        joint_height_m=None if args.joint_height_mm is None else args.joint_height_mm * 1e-3,
+        specimen_options=sph_run.specimen_options(args))
     if args.coordinates == "grood_suntay":
         if setups == ("bsj",):
             raise ConfigError("--coordinates", "grood_suntay", "cartesian for bsj (the BSJ SOP "
@@ -212,8 +237,10 @@ def _execute(args, setups) -> tuple[dict, int]:
     for setup in setups:
         cols[setup] = Collector()
         try:
+            hooks = ({"engine_hook": sph_run.SphRunHooks(args.peak_n)}
+                     if args.specimen == "sph" else {})
             res[setup] = run_sop(setup, out=req.outs[setup], subscribers=(cols[setup],),
-                                 handle_signals=True, **req.kwargs)
+                                 handle_signals=True, **hooks, **req.kwargs)
         except ConfigError as exc:
             raise _flag_error(exc, args) from None
         if res[setup]["exit_status"] == "interrupted":

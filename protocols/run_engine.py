@@ -158,6 +158,7 @@ class RunEngine:
         self.steps_done = 0
         self.unloaded = ""
         self.wall_s = 0.0
+        self._advance_t0 = None          # perf_counter at the start of the running _advance
         self.uid = ""
 
     def register_command(self, name: str, run: Callable, check: Callable = _check_nothing) -> None:
@@ -291,7 +292,7 @@ class RunEngine:
             return self.state
         self.state = "running"
         seen_step = False
-        t0 = time.perf_counter()
+        t0 = self._advance_t0 = time.perf_counter()
         try:
             while self.state == "running":
                 if self._stop is not None:
@@ -322,6 +323,7 @@ class RunEngine:
                     raise
         finally:
             self.wall_s += time.perf_counter() - t0
+            self._advance_t0 = None
         return self.state
 
     def _complete(self) -> None:
@@ -337,8 +339,11 @@ class RunEngine:
             self.exit_status, self.reason, self.state = status, reason, "done"
         if self._gen is not None and hasattr(self._gen, "close"):
             self._gen.close()
+        # the stop may come inside _advance, before its wall time is added
+        t0 = self._advance_t0
+        wall = self.wall_s + (time.perf_counter() - t0 if t0 is not None else 0.0)
         self.emit("stop", {"uid": self.uid, "exit_status": status, "reason": reason,
-                           "rig_time_s": self.rig.rig_time_s, "wall_s": self.wall_s,
+                           "rig_time_s": self.rig.rig_time_s, "wall_s": wall,
                            "step": self.current_step})
 
     # ------------------------------------------------------------------ commands
@@ -415,6 +420,8 @@ class RunEngine:
         else:
             doc.update(action=EXIT_ACTION.get(res.exit_code, "abort"),
                        axis=AXES[res.detail] if 0 <= res.detail < 6 else None)
+        if getattr(res, "note", ""):
+            doc["diagnosis"] = res.note        # e.g. the SPH solver's own account
         self.emit("event", doc)
         self.rig.hold_all()
         if doc["action"] == "unload":
@@ -426,7 +433,8 @@ class RunEngine:
         if doc["action"] == ACTIONS[0]:
             self._finish("stopped", f"{doc['name']} in step {step_name!r}: stop and hold")
             return SegmentOutcome(step_name, "stopped", t, load, pose, doc)
-        self._finish("aborted", f"{doc['name']} in step {step_name!r}")
+        why = f": {doc['diagnosis']}" if doc.get("diagnosis") else ""
+        self._finish("aborted", f"{doc['name']} in step {step_name!r}{why}")
         return SegmentOutcome(step_name, "aborted", t, load, pose, doc)
 
 

@@ -63,15 +63,19 @@ class RigCommands:
                tick_s: float | None = None, config: RigConfig | None = None,
                pushrod_length_m: float | None = None, joint_friction: float | None = None,
                astm_pushrod: bool = False, materials=None,
-               winkler_overrides: dict | None = None) -> "RigCommands":
+               winkler_overrides: dict | None = None, joint_position: str | None = None,
+               joint_height_m: float | None = None, specimen_options: dict | None = None
+               ) -> "RigCommands":
         """A rig with the `setup` fixture (fc | bsj) and a fresh specimen mounted."""
         cfg = config or load_config()
         if cfg.ilc:
             raise RigError("switches.ilc", True, "false (this rig has no ILC learner; the SOP runs with ILC off)")
-        fx = coupling(setup, cfg, pushrod_length_m, joint_friction, astm=astm_pushrod)
+        fx = coupling(setup, cfg, pushrod_length_m, joint_friction, astm=astm_pushrod,
+                      joint_position=joint_position, joint_height_m=joint_height_m)
         clock = Clock(cfg.tick_s if tick_s is None else tick_s, speedup)
         gs = gains if isinstance(gains, GainSet) else gainsets.load(gains)
-        spec = make_specimen(specimen, material, fx, materials, winkler_overrides)
+        spec = make_specimen(specimen, material, fx, materials, winkler_overrides,
+                             **(specimen_options or {}))
         return cls(Machine(cfg, spec, gs, setup, clock), setup, material, specimen)
 
     # ------------------------------------------------------------------ helpers
@@ -305,6 +309,11 @@ class RigCommands:
         d = {"cage_pose": st.cage_pose, "wrench": self.m.wspec.copy()}
         d.update(st.fields)
         return d
+
+    def specimen_run_info(self) -> dict:
+        """What the specimen reports about the run for the summary (e.g. the SPH
+        specimen's particles, sph_steps, resolves, max_ke_ratio; {} for others)."""
+        return self.m.specimen.run_info()
 
     def specimen_tangent(self) -> np.ndarray:
         """The mounted specimen's 6x6 tangent stiffness at its committed state (N/m,

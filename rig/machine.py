@@ -21,7 +21,8 @@ from rig.axes import CAPACITY, DISPLACEMENT, FORCE
 from rig.clock import Clock
 from rig.config import RigConfig
 from rig.errors import RigError
-from rig.event_monitor import EXIT_RESOLVE, EXIT_STOP_REQUEST, EXIT_TIMEOUT, monitor_array
+from rig.event_monitor import (EXIT_RESOLVE, EXIT_SPECIMEN, EXIT_STOP_REQUEST, EXIT_TIMEOUT,
+                               monitor_array)
 from rig.loadcell import arrays as loadcell_arrays
 from rig.loadcell import auto_zero
 from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
@@ -31,6 +32,7 @@ from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRA
                         SEG_SETTLE_TOL, SEG_SPEEDUP, SEG_T0, SEG_TAU0, SEG_WFEND)
 from rig.servo import encoder
 from rig.tick_loop import run_segment
+from solver.errors import SpecimenError
 from rig.waveform import Waveform, hold, pack
 
 #: The tick loop returns to Python at least this often (rig s) to stream data.
@@ -46,6 +48,7 @@ class SegmentResult:
     detail: int
     ticks: int
     wall_s: float
+    note: str = ""             # the specimen's diagnosis when it failed
 
 
 class Machine:
@@ -208,6 +211,12 @@ class Machine:
                 # it re-equilibrates at the committed pose, the loop goes on from there
                 self.resolves += 1
                 self.specimen.resolve()
+                # the load cell's next reading is the re-solved wrench at this pose, not
+                # the proxy's extrapolation that left the region (commits the same pose)
+                try:
+                    self.wspec[:] = self.specimen.respond(self.ax[:, AX_X].copy())
+                except SpecimenError:
+                    pass        # a failed re-solve: the next tick reports it, the rig aborts
             elif code != EXIT_TIMEOUT:
                 break
         wall = time.perf_counter() - t0
@@ -221,4 +230,5 @@ class Machine:
         for a in range(6):
             self.setpoint[a] = wfs[a].value_at(tau_end)
         recorded = np.vstack(blocks) if blocks else np.zeros((0, NREC))
-        return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall)
+        note = self.specimen.diagnosis if code == EXIT_SPECIMEN else ""
+        return SegmentResult(label, raw, recorded, int(code), int(detail), done, wall, note)
