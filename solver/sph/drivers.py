@@ -196,7 +196,8 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                     friction: float = 0.15, ramp_time: float | None = None,
                     damping_ratio: float = DAMPING_RATIO, samples: int = 100,
                     on_sample: Callable | None = None,
-                    locked=(True, True, False, False, False, False)) -> RunResult:
+                    locked=(True, True, False, False, False, False),
+                    uniform: str | None = None, load_path=((0.0, 0.0), (1.0, 1.0))) -> RunResult:
     """Vertical force ramp (N, compressive) on a cage free to rotate on the foam sandwich.
 
     The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
@@ -205,24 +206,35 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
     study's FE set-up), z and all rotations free; (False,) * 6 is the FC rig's
     zero-load condition, (True, True, False, True, True, True) a rotation-locked
     (BSJ-like, frictionless joint aside) loading. ramp_time defaults to 300 P-wave transits
-    of the specimen height (a quasi-static pace: the KE ratio is reported)."""
+    of the specimen height (a quasi-static pace: the KE ratio is reported).
+    uniform: see `foam_sandwich`. load_path: (time / ramp_time, force / max_force)
+    points, linear between, increasing times from (0, 0): the default is one ramp; an
+    unload-reload loop reads e.g. ((0, 0), (0.5, 0.5), (0.7, 0.1), (1.6, 1)), the run
+    lasting ramp_time times the last time."""
     max_force = check_positive("max_force", max_force, "N")
-    model = foam_sandwich(resolution, family, edge, weak_side, friction=friction)
+    path = np.asarray(load_path, dtype=float)
+    if (path.ndim != 2 or path.shape[1] != 2 or path.shape[0] < 2 or np.any(path[0] != 0.0)
+            or np.any(np.diff(path[:, 0]) <= 0.0) or not np.all(np.isfinite(path))
+            or np.any(np.abs(path[:, 1]) > 1.0)):
+        raise SPHInputError("load_path", load_path,
+                            "(time, force) fractions from (0, 0), times increasing, |force| <= 1")
+    model = foam_sandwich(resolution, family, edge, weak_side, uniform=uniform, friction=friction)
     c = effective_wave_speed(model)
     ramp_time = 300.0 * edge / c if ramp_time is None else check_positive("ramp_time", ramp_time, "s")
+    duration = ramp_time * float(path[-1, 0])
     size = (16e-3, 12e-3, 10e-3)
     mass = 4430.0 * size[0] * size[1] * size[2]
     a, b, hgt = size
     inertia = mass / 12.0 * np.diag([b * b + 4 * hgt * hgt, a * a + 4 * hgt * hgt, a * a + b * b])
     body = cage((0.0, 0.0, 0.0), size=size, window=window, friction=friction, motion="free",
                 mass=mass, inertia=inertia, locked=tuple(bool(k) for k in locked),
-                load=lambda t: (np.array([0.0, 0.0, -max_force * min(t / ramp_time, 1.0)]),
-                                np.zeros(3)))
+                load=lambda t: (np.array([0.0, 0.0, -max_force * float(
+                    np.interp(t / ramp_time, path[:, 0], path[:, 1]))]), np.zeros(3)))
     sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
                      domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
-    every = max(1, int(ramp_time / sim.dt / samples))
+    every = max(1, int(duration / sim.dt / samples))
     hist = History()
-    wall = _drive(sim, hist, ramp_time, every,
+    wall = _drive(sim, hist, duration, every,
                   lambda: hist.record(sim, body, -float(body.position[2]), body.position),
                   on_sample)
     return RunResult(hist, sim, wall, _max_ke_ratio(hist, 0.0))

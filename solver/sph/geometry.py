@@ -21,6 +21,8 @@ from .walls import Wall, box_walls
 #: Particles per edge allowed (a 512^3 run would not fit in memory here).
 RESOLUTION_RANGE = (2, 512)
 WEAK_SIDES = ("-x", "+x")
+#: Uniform blocks of one half's density (calibration probes of each backbone).
+UNIFORM = (None, "weak", "strong")
 
 
 @dataclass
@@ -88,13 +90,19 @@ def block(size, resolution: int, materials: list[Material], mat=None, *, numeric
 
 
 def foam_sandwich(resolution: int, family: str = "CF-Issa", edge: float = 25.4e-3,
-                  weak_side: str = "-x", **kw) -> Model:
+                  weak_side: str = "-x", uniform: str | None = None, **kw) -> Model:
     """The two-density foam cube: `edge` (m; 22.4e-3 as tested, 25.4e-3 as in the
     study's model), split at x = 0; the 20 PCF half on `weak_side`, the 30 PCF half on
-    the other. Five walls (bottom, sides), friction 0.15 unless given."""
+    the other. Five walls (bottom, sides), friction 0.15 unless given.
+    uniform='weak' or 'strong': the whole cube of that half's foam instead (the
+    macro-element's calibration probes of each half's backbone)."""
     if weak_side not in WEAK_SIDES:
         raise SPHInputError("weak_side", weak_side, " | ".join(WEAK_SIDES))
+    if uniform not in UNIFORM:
+        raise SPHInputError("uniform", uniform, "weak | strong | None (the sandwich)")
     weak, strong = foam_pair(family)
+    if uniform is not None:
+        return block((edge, edge, edge), resolution, [weak if uniform == "weak" else strong], **kw)
     sign = -1.0 if weak_side == "-x" else 1.0
     return block((edge, edge, edge), resolution, [weak, strong],
                  mat=lambda x: np.where(sign * x[:, 0] > 0.0, 0, 1), **kw)

@@ -1,0 +1,425 @@
+"""Macro-element of the rigid cage on the two-density foam sandwich (numba kernel).
+
+The form geotechnics uses for a rigid footing on a crushable bed (Nova & Montrasio
+1991; Cremer, Pecker & Davenne 2001; Houlsby & Cassidy 2002): the loads the cage puts
+on the foam at its bottom-face centre and their conjugate displacements, an elastic
+part, a yield surface in load space that hardens with plastic displacement, and a
+flow rule. Here the footprint's resistance is carried by four quarter-footings
+(patches, solver/macro_layout.py) at (+/-e, +/-e_y); each patch hardens on the
+backbone of its own foam, so the sandwich's centre of resistance moves with the
+difference of the two halves' hardening: the cage tilts into the weak half while it
+is softer and levels off when the weak half densifies enough to catch up.
+
+Kinematics (finite rotation): R = exp(rotation vector) of the cage pose; the
+compression under patch j at body point (x_j, y_j) is the vertical drop of that point,
+d_j = w + x_j s_y - y_j s_x, with w = -z the subsidence of the bottom-face centre,
+s_y = -R[2,0], s_x = R[2,1] (the exact sines of the tilts for a tilt in one plane).
+
+Elastic energy (the V-M coupling follows from the halves' different stiffness):
+
+    psi = sum_j 1/2 k_j <d_j - kappa_j>^2 + 1/2 K_c (sy_p^2 + sx_p^2)
+          + 1/2 K_h [(u_x - slip_x - D sy_p)^2 + (u_y - slip_y + D sx_p)^2]
+          + 1/2 K_t (r_z - slip_t)^2
+
+kappa_j the patch's plastic settlement (crushing only grows), sy_p and sx_p the plastic
+tilts (least-squares plane through the kappa_j), D the depth of the plastic centre of
+rotation below the bottom face (the non-associated lateral part of the flow: a tilt
+about a point below the cage drags its bottom centre sideways) and K_c a kinematic
+hardening of plastic tilt (the foam's shear between unequally crushed regions).
+
+Yield surface, one plane per patch in load space: X_j <= Q_j(kappa_j), X_j = -dpsi /
+dkappa_j the load driving patch j (its vertical load plus its shares of the tilt
+hardening and of the lateral load about the centre of rotation); Q_j is a quarter of
+the backbone Q(k) = Q0 + Q1 (1 - exp(-k / K1)) + KP k of its foam (mixed with the
+other foam's by chi, the sandwich's load sharing across the interface). Flow is
+normal to each active plane in kappa (the dissipation sum X_j dkappa_j is >= 0).
+Consistency per tick: the active planes' hardening is linearised at the state and
+the small symmetric positive-definite system solved in closed form, with the active
+set updated (at most NPATCH passes) and one corrector pass. Lateral and torsional
+loads are capped by Coulomb friction mu V (radius r_t for torsion).
+
+Wrench reported: the foam's on the cage at its bottom-face centre, world axes
+(solver/specimen.py): +Fz when the foam is compressed.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPATCH,
+                                 P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
+                                 P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
+                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP)
+
+_SX = np.array(PATCH_SX)
+_SY = np.array(PATCH_SY)
+_FOAM = np.array(PATCH_FOAM, dtype=np.int64)
+#: Relative yield residual below which a patch counts as on its surface.
+_TOL = 1e-10
+_PASSES = 2 * NPATCH
+
+
+@njit(cache=True)
+def rotation_matrix(rv, R):
+    """Rodrigues: R (3x3, body -> world) of rotation vector rv (rad)."""
+    th = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+    if th < 1e-12:
+        s, c1 = 1.0, 0.5
+    else:
+        s, c1 = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    kx, ky, kz = rv[0], rv[1], rv[2]
+    R[0, 0] = 1.0 - c1 * (ky * ky + kz * kz)
+    R[1, 1] = 1.0 - c1 * (kx * kx + kz * kz)
+    R[2, 2] = 1.0 - c1 * (kx * kx + ky * ky)
+    R[0, 1] = -s * kz + c1 * kx * ky
+    R[1, 0] = s * kz + c1 * kx * ky
+    R[0, 2] = s * ky + c1 * kx * kz
+    R[2, 0] = -s * ky + c1 * kx * kz
+    R[1, 2] = -s * kx + c1 * ky * kz
+    R[2, 1] = s * kx + c1 * ky * kz
+
+
+@njit(cache=True)
+def backbone(mpar, m, kappa):
+    """(Q N, dQ/dkappa N/m) of foam m's backbone at plastic settlement kappa (m), whole
+    footprint, mixed with the other foam's by chi."""
+    q = 0.0
+    dq = 0.0
+    chi = mpar[P_MIX]
+    for f in range(2):
+        b = FOAM0 + f * NFOAM
+        wgt = 1.0 - chi if f == m else chi
+        e = math.exp(-kappa / mpar[b + B_K1])
+        q += wgt * (mpar[b + B_Q0] + mpar[b + B_Q1] * (1.0 - e) + mpar[b + B_KP] * kappa)
+        dq += wgt * (mpar[b + B_Q1] / mpar[b + B_K1] * e + mpar[b + B_KP])
+    return q, dq
+
+
+@njit(cache=True)
+def elastic_stiffness(mpar, m):
+    """Vertical elastic stiffness (N/m) of the whole footprint on foam m, mixed by chi."""
+    chi = mpar[P_MIX]
+    return ((1.0 - chi) * mpar[FOAM0 + m * NFOAM + B_K]
+            + chi * mpar[FOAM0 + (1 - m) * NFOAM + B_K])
+
+
+@njit(cache=True)
+def _solve_active(A, r, active, n, out):
+    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting); inactive x = 0."""
+    M = np.zeros((n, n + 1))
+    for i in range(n):
+        for j in range(n):
+            if active[i] and active[j]:
+                M[i, j] = A[i, j]
+            elif i == j:
+                M[i, j] = 1.0
+        M[i, n] = r[i] if active[i] else 0.0
+    for c in range(n):
+        p = M[c, c]
+        for i in range(c + 1, n):
+            f = M[i, c] / p
+            if f != 0.0:
+                for j in range(c, n + 1):
+                    M[i, j] -= f * M[c, j]
+    for i in range(n - 1, -1, -1):
+        s = M[i, n]
+        for j in range(i + 1, n):
+            s -= M[i, j] * out[j]
+        out[i] = s / M[i, i]
+
+
+@njit(cache=True)
+def macro_wrench(mpar, state, cp, commit, w):
+    """Foam wrench on the cage (N, N.m; world axes, about its bottom-face centre) for the
+    cage pose cp (m, rotation vector rad, relative to the zero-load rest pose).
+    Commits crushing, slip and dissipation into `state` when `commit`. Returns 0, or 2
+    if the response is not finite (state untouched)."""
+    R = np.empty((3, 3))
+    rotation_matrix(cp[3:6], R)
+    sy = -R[2, 0]
+    sx = R[2, 1]
+    wc = -cp[2]
+    e = mpar[P_LEVER]
+    ey = mpar[P_LEVER_Y]
+    side = mpar[P_SIDE]
+    kc = mpar[P_KC]
+    dd = mpar[P_DEPTH]
+    kh = mpar[P_KH]
+    g = kc + kh * dd * dd
+    n = NPATCH
+    x = np.empty(n)
+    y = np.empty(n)
+    d = np.empty(n)
+    k = np.empty(n)
+    cy = np.empty(n)
+    cx = np.empty(n)
+    kap = np.empty(n)
+    kap0 = np.empty(n)
+    sxx = 0.0
+    syy = 0.0
+    for j in range(n):
+        x[j] = _SX[j] * side * e
+        y[j] = _SY[j] * ey
+        sxx += x[j] * x[j]
+        syy += y[j] * y[j]
+    for j in range(n):
+        d[j] = wc + x[j] * sy - y[j] * sx
+        k[j] = 0.25 * elastic_stiffness(mpar, _FOAM[j])
+        cy[j] = x[j] / sxx
+        cx[j] = -y[j] / syy
+        kap[j] = state[S_KAPPA + j]
+        kap0[j] = kap[j]
+    slx = state[S_SLIP]
+    sly = state[S_SLIP + 1]
+    V = np.empty(n)
+    X = np.empty(n)
+    r = np.empty(n)
+    dq = np.empty(n)
+    A = np.empty((n, n))
+    dk = np.zeros(n)
+    active = np.zeros(n, dtype=np.bool_)
+    hx = 0.0
+    hy = 0.0
+    for it in range(2):
+        # loads at the current plastic state
+        syp = 0.0
+        sxp = 0.0
+        for j in range(n):
+            syp += cy[j] * kap[j]
+            sxp += cx[j] * kap[j]
+        hx = kh * (cp[0] - slx - dd * syp)
+        hy = kh * (cp[1] - sly + dd * sxp)
+        worst = 0.0
+        for j in range(n):
+            el = d[j] - kap[j]
+            V[j] = k[j] * el if el > 0.0 else 0.0
+            X[j] = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
+            q, dq[j] = backbone(mpar, _FOAM[j], kap[j])
+            r[j] = X[j] - 0.25 * q
+            dq[j] *= 0.25
+            active[j] = r[j] > _TOL * max(q, 1.0) and V[j] > 0.0
+            if active[j]:
+                worst = max(worst, r[j] / max(q, 1.0))
+        if worst == 0.0:
+            break
+        for a in range(n):
+            for b in range(n):
+                A[a, b] = g * (cy[a] * cy[b] + cx[a] * cx[b])
+            A[a, a] += dq[a] + (k[a] if d[a] - kap[a] > 0.0 else 0.0)
+        for _ in range(_PASSES):
+            _solve_active(A, r, active, n, dk)
+            changed = False
+            for j in range(n):
+                if active[j] and dk[j] < 0.0:
+                    active[j] = False
+                    changed = True
+            if changed:
+                continue
+            # an inactive patch pushed past its surface by the others' flow joins
+            for j in range(n):
+                if not active[j] and V[j] > 0.0:
+                    res = r[j]
+                    for b in range(n):
+                        res -= A[j, b] * dk[b]
+                    if res > _TOL * max(1.0, abs(r[j])):
+                        active[j] = True
+                        changed = True
+            if not changed:
+                break
+        for j in range(n):
+            if active[j] and dk[j] > 0.0:
+                kap[j] += dk[j]
+    # final loads on the committed plastic state
+    syp = 0.0
+    sxp = 0.0
+    for j in range(n):
+        syp += cy[j] * kap[j]
+        sxp += cx[j] * kap[j]
+    vt = 0.0
+    qsy = 0.0
+    qsx = 0.0
+    diss = 0.0
+    for j in range(n):
+        el = d[j] - kap[j]
+        V[j] = k[j] * el if el > 0.0 else 0.0
+        vt += V[j]
+        qsy += V[j] * x[j]
+        qsx -= V[j] * y[j]
+        X[j] = V[j] - cy[j] * (kc * syp - dd * (kh * (cp[0] - slx - dd * syp))) \
+            - cx[j] * (kc * sxp + dd * (kh * (cp[1] - sly + dd * sxp)))
+        diss += max(X[j], 0.0) * (kap[j] - kap0[j])
+    # lateral: Coulomb cap mu V on the elastic trial, the excess slips
+    hx = kh * (cp[0] - slx - dd * syp)
+    hy = kh * (cp[1] - sly + dd * sxp)
+    cap = mpar[P_MU] * vt
+    hm = math.sqrt(hx * hx + hy * hy)
+    if hm > cap:
+        f = cap / hm if hm > 0.0 else 0.0
+        nslx = slx + (1.0 - f) * hx / kh
+        nsly = sly + (1.0 - f) * hy / kh
+        diss += cap * math.sqrt((nslx - slx) ** 2 + (nsly - sly) ** 2)
+        slx, sly = nslx, nsly
+        hx *= f
+        hy *= f
+    kt = mpar[P_KT]
+    tsl = state[S_TSLIP]
+    t = kt * (cp[5] - tsl)
+    tcap = mpar[P_MU] * vt * mpar[P_RT]
+    if abs(t) > tcap:
+        nt = tcap if t > 0.0 else -tcap
+        ntsl = cp[5] - nt / kt
+        diss += tcap * abs(ntsl - tsl)
+        tsl = ntsl
+        t = nt
+    # moments the cage puts on the foam: virtual work of (qsx, qsy) on the world spin
+    mx = qsx * R[1, 1] - qsy * R[1, 0]
+    my = qsy * R[0, 0] - qsx * R[0, 1]
+    w[0] = -hx
+    w[1] = -hy
+    w[2] = vt
+    w[3] = -mx
+    w[4] = -my
+    w[5] = -t
+    for i in range(6):
+        if not math.isfinite(w[i]):
+            return 2
+    if commit:
+        for j in range(n):
+            state[S_KAPPA + j] = kap[j]
+        state[S_SLIP] = slx
+        state[S_SLIP + 1] = sly
+        state[S_TSLIP] = tsl
+        state[S_DISS] += diss
+        for i in range(6):
+            state[S_POSE + i] = cp[i]
+    return 0
+
+
+@njit(cache=True)
+def respond_macro_fc(mpar, state, pose, wrench):
+    """FC weld: the cage pose is the rig pose; the foam wrench goes to the rig."""
+    return macro_wrench(mpar, state, pose, True, wrench)
+
+
+# ---------------------------------------------------------------- parameters (host)
+
+import tomllib  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from importlib import resources  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from solver import macro_layout as L  # noqa: E402
+from solver.materials.errors import read_toml  # noqa: E402
+from solver.specimen import SpecimenError  # noqa: E402
+
+#: Calibration file format this version reads and writes.
+FORMAT = 1
+#: Allowed range of every [parameters] entry (SI, as in the key's unit).
+BOUNDS = {
+    "weak_stiffness_n_per_m": (1e4, 1e10), "strong_stiffness_n_per_m": (1e4, 1e10),
+    "weak_q0_n": (1.0, 1e5), "strong_q0_n": (1.0, 1e5),
+    "weak_q1_n": (0.0, 1e5), "strong_q1_n": (0.0, 1e5),
+    "weak_k1_m": (1e-6, 0.05), "strong_k1_m": (1e-6, 0.05),
+    "weak_kp_n_per_m": (0.0, 1e9), "strong_kp_n_per_m": (0.0, 1e9),
+    "lever_m": (1e-4, 0.05), "lever_y_m": (1e-4, 0.05), "mix": (0.0, 0.49),
+    "tilt_hardening_nm_per_rad": (0.0, 1e5), "rotation_centre_depth_m": (-0.05, 0.05),
+    "lateral_stiffness_n_per_m": (1e3, 1e10), "friction": (0.0, 2.0),
+    "torsion_stiffness_nm_per_rad": (1e-3, 1e6), "torsion_radius_m": (1e-4, 0.05),
+}
+WEAK_SIDES = {"negative_x": -1.0, "positive_x": 1.0}
+
+
+@dataclass(frozen=True)
+class MacroParams:
+    """A validated calibration: the packed vector, its provenance and the source file."""
+
+    material: str
+    values: dict            # TOML key -> SI value
+    weak_side: float        # -1: the 20 PCF half at x < 0
+    provenance: dict
+    residual: dict
+    source: str
+
+    def packed(self) -> np.ndarray:
+        mpar = np.zeros(L.NPAR)
+        for idx, key in L.PARAM_NAMES.items():
+            mpar[idx] = self.values[key]
+        mpar[L.P_SIDE] = self.weak_side
+        return mpar
+
+    def with_values(self, **changes) -> "MacroParams":
+        v = dict(self.values)
+        v.update(changes)
+        return MacroParams(self.material, v, self.weak_side, self.provenance, self.residual,
+                           self.source)
+
+
+def _err(field, value, allowed, source):
+    return SpecimenError(field, value, allowed, f"macro-element calibration {source}")
+
+
+def params_from_tables(t: dict, material: str | None = None, source: str = "") -> MacroParams:
+    """Validate a calibration's TOML tables: format, material, every parameter present,
+    finite and in range (names the field, the value and what is allowed)."""
+    fmt = t.get("format")
+    if isinstance(fmt, bool) or not isinstance(fmt, int):
+        raise _err("format", fmt, f"the integer {FORMAT}", source)
+    if fmt > FORMAT:
+        raise _err("format", fmt, f"<= {FORMAT} (the file is newer than this vivo-bench)", source)
+    if fmt < 1:
+        raise _err("format", fmt, f"an integer in [1, {FORMAT}]", source)
+    mat = t.get("material")
+    if not isinstance(mat, str):
+        raise _err("material", mat, "a foam family name (e.g. CF-Issa)", source)
+    if material is not None and mat != material:
+        raise _err("material", mat, f"{material} (the foam family asked for)", source)
+    side = t.get("weak_side", "negative_x")
+    if side not in WEAK_SIDES:
+        raise _err("weak_side", side, " | ".join(WEAK_SIDES), source)
+    p = t.get("parameters")
+    if not isinstance(p, dict):
+        raise _err("parameters", p, "a [parameters] table", source)
+    unknown = sorted(set(p) - set(BOUNDS))
+    if unknown:
+        raise _err(f"parameters.{unknown[0]}", p[unknown[0]], " | ".join(BOUNDS), source)
+    values = {}
+    for key, (lo, hi) in BOUNDS.items():
+        if key not in p:
+            raise _err(f"parameters.{key}", "missing", f"a finite number in [{lo:g}, {hi:g}]",
+                       source)
+        v = p[key]
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if not ok or not lo <= v <= hi:
+            raise _err(f"parameters.{key}", v, f"a finite number in [{lo:g}, {hi:g}]", source)
+        values[key] = float(v)
+    return MacroParams(mat, values, WEAK_SIDES[side], dict(t.get("provenance", {})),
+                       dict(t.get("residual", {})), source)
+
+
+def shipped_path(material: str):
+    return resources.files("solver").joinpath(f"macro_{material}.toml")
+
+
+def load_params(material: str = "CF-Issa", path: str | Path | None = None) -> MacroParams:
+    """The shipped calibration of `material` (solver/macro_<material>.toml) or a user's
+    file (from `vivo-bench calibrate --from-sph`), validated."""
+    if path is None:
+        src = shipped_path(material)
+        if not src.is_file():
+            raise SpecimenError("material", material, "a family with a shipped calibration: "
+                                + " | ".join(shipped_materials()), "macro-element")
+        return params_from_tables(tomllib.loads(src.read_text()), material, str(src.name))
+    return params_from_tables(read_toml(path, "calibration file", SpecimenError), material,
+                              str(path))
+
+
+def shipped_materials() -> list[str]:
+    names = [p.name for p in resources.files("solver").iterdir()]
+    return sorted(n[len("macro_"):-len(".toml")] for n in names
+                  if n.startswith("macro_") and n.endswith(".toml"))
+
+
+def initial_state() -> np.ndarray:
+    return np.zeros(L.NSTATE)

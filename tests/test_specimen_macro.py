@@ -1,0 +1,137 @@
+"""Macro-element closed forms: backbone, symmetry, energy, V-M coupling, finite tilt."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from solver import macro_layout as L
+from solver.calibration import geometric_values, pack
+from solver.macro_element import backbone, initial_state, macro_wrench
+from solver.macro_quasistatic import push
+
+LOCKED = (True, True, False, True, True, True)
+FREE = (False,) * 6
+
+#: A plausible sandwich (the scale of the CF-Issa probes), not a calibration.
+VALUES = dict(geometric_values("CF-Issa"),
+              weak_stiffness_n_per_m=4e6, weak_q0_n=1500.0, weak_q1_n=1000.0, weak_k1_m=5e-4,
+              weak_kp_n_per_m=3e5, strong_stiffness_n_per_m=8e6, strong_q0_n=3000.0,
+              strong_q1_n=1500.0, strong_k1_m=5e-4, strong_kp_n_per_m=6e5,
+              lever_m=6e-3, lever_y_m=4.5e-3, mix=0.1, tilt_hardening_nm_per_rad=5.0,
+              rotation_centre_depth_m=3e-3)
+
+
+def uniform(values, foam="weak"):
+    v = dict(values)
+    for k in ("stiffness_n_per_m", "q0_n", "q1_n", "k1_m", "kp_n_per_m"):
+        v[f"weak_{k}"] = v[f"strong_{k}"] = values[f"{foam}_{k}"]
+    return v
+
+
+def backbone_q(v, foam, kappa):
+    return (v[f"{foam}_q0_n"] + v[f"{foam}_q1_n"] * (1 - math.exp(-kappa / v[f"{foam}_k1_m"]))
+            + v[f"{foam}_kp_n_per_m"] * kappa)
+
+
+@pytest.mark.parametrize("foam", ["weak", "strong"])
+def test_uniform_push_reproduces_its_backbone(foam):
+    """Uniform foam, vertical push: w = P / K below Q0, then w = P / K + kappa with
+    Q(kappa) = P (the backbone inverted), to 1e-6 relative."""
+    v = uniform(VALUES, foam)
+    forces = np.linspace(0.0, 4000.0, 81)
+    r = push(pack(v), forces, FREE)
+    assert r.done == forces.size
+    K = v[f"{foam}_stiffness_n_per_m"]
+    for p, w in zip(forces[1:], r.subsidence_m[1:]):
+        kap = 0.0 if p <= v[f"{foam}_q0_n"] else brentq(
+            lambda k: backbone_q(v, foam, k) - p, 0.0, 0.1, xtol=1e-14)
+        assert w == pytest.approx(p / K + kap, rel=1e-6, abs=1e-10)
+
+
+def test_symmetric_specimen_never_tilts():
+    """Both halves of one foam, centred load, every DOF free: no tilt, no drift."""
+    r = push(pack(uniform(VALUES, "weak")), np.linspace(0.0, 4000.0, 41), FREE)
+    assert r.done == 41
+    assert np.abs(r.pose[:, [0, 1, 3, 4, 5]]).max() < 1e-12
+
+
+def test_sandwich_tilts_into_weak_half_once_it_yields():
+    """Weak half at x < 0: ry < 0 (the -x edge goes down), small until the weak half's
+    quarter loads reach Q0 / 4 each (P = 2 Q0_weak / (1 - ...)), large after."""
+    r = push(pack(VALUES), np.linspace(0.0, 4000.0, 81), FREE)
+    ry = r.pose[:, 4]
+    assert np.all(ry[1:] < 0.0)
+    assert abs(math.degrees(ry[-1])) > 5.0 * abs(math.degrees(ry[20]))   # 1 kN vs 4 kN
+
+
+def test_elastic_vm_coupling_closed_form():
+    """Rotation-locked small push: V = (k_w + k_s) w and the holding moment on the cage
+    My = -sigma e (k_w - k_s) w, k the halves' stiffness mixed by chi (closed form)."""
+    v = VALUES
+    chi = v["mix"]
+    kw = 0.5 * ((1 - chi) * v["weak_stiffness_n_per_m"] + chi * v["strong_stiffness_n_per_m"])
+    ks = 0.5 * ((1 - chi) * v["strong_stiffness_n_per_m"] + chi * v["weak_stiffness_n_per_m"])
+    w = 2e-5
+    wr = np.zeros(6)
+    macro_wrench(pack(v), initial_state(), np.array([0, 0, -w, 0, 0, 0.0]), False, wr)
+    assert wr[2] == pytest.approx((kw + ks) * w, rel=1e-12)
+    assert wr[4] == pytest.approx(-(-1.0) * v["lever_m"] * (kw - ks) * w, rel=1e-12)
+
+
+def test_finite_tilt_compresses_by_the_sine():
+    """A 25 deg tilt about y, elastic: each quarter's load k_j (w + x_j sin 25 deg)."""
+    v = dict(VALUES, weak_q0_n=1e5, strong_q0_n=1e5)   # stays elastic
+    th = math.radians(25.0)
+    w = 1e-3
+    wr = np.zeros(6)
+    macro_wrench(pack(v), initial_state(), np.array([0, 0, -w, 0, th, 0.0]), False, wr)
+    e = v["lever_m"]
+    # the weak quarters at x = -e lift off (w - e sin th < 0), the strong ones at +e
+    ks = 0.25 * (0.9 * v["strong_stiffness_n_per_m"] + 0.1 * v["weak_stiffness_n_per_m"])
+    vs = 2 * ks * (w + e * math.sin(th))
+    assert w - e * math.sin(th) < 0.0
+    assert wr[2] == pytest.approx(vs, rel=1e-12)
+    # moment of the foam on the cage about y (world): -e vs through the tilted arm cos th
+    assert wr[4] == pytest.approx(-e * vs * math.cos(th), rel=1e-12)
+
+
+def _work_in(r, forces):
+    """Work the load did on the specimen (J): trapezoid of the applied load over the
+    pose increments (single tilt plane, so rotation-vector increments are spins)."""
+    load = np.zeros((forces.size, 6))
+    load[:, 2] = -forces          # the load pushes the cage down
+    dq = np.diff(r.pose, axis=0)
+    return float(np.sum(0.5 * (load[1:] + load[:-1]) * dq))
+
+
+def test_closed_load_cycle_dissipates_never_creates():
+    """Load to 4 kN, unload to 0, reload to 3 kN, unload to 0 (all free): the work put
+    in equals the dissipation plus what the tilt hardening stores, and both are >= 0.
+    (Ends at 1 N, not 0: an unloaded cage's pose is not defined.)"""
+    f = np.concatenate([np.linspace(0, 4000, 400), np.linspace(4000, 1, 400)[1:],
+                        np.linspace(1, 3000, 300)[1:], np.linspace(3000, 1, 300)[1:]])
+    mpar = pack(VALUES)
+    r = push(mpar, f, FREE, substeps=1)
+    assert r.done == f.size
+    win = _work_in(r, f)
+    diss = r.state[L.S_DISS]
+    kap = r.state[L.S_KAPPA:L.S_KAPPA + L.NPATCH]
+    x = np.array(L.PATCH_SX) * -1.0 * VALUES["lever_m"]
+    syp = float(np.sum(x * kap) / np.sum(x * x))
+    stored = 0.5 * VALUES["tilt_hardening_nm_per_rad"] * syp * syp
+    assert diss > 0.0 and win > 0.0
+    assert win == pytest.approx(diss + stored, rel=0.01)
+
+
+def test_unloaded_specimen_carries_nothing_and_lifts_off():
+    wr = np.zeros(6)
+    macro_wrench(pack(VALUES), initial_state(), np.array([0, 0, 1e-3, 0, 0, 0.0]), False, wr)
+    assert np.all(wr == 0.0)
+
+
+def test_backbone_mixing():
+    m = pack(VALUES)
+    qw, _ = backbone(m, 0, 1e-3)
+    assert qw == pytest.approx(0.9 * backbone_q(VALUES, "weak", 1e-3)
+                               + 0.1 * backbone_q(VALUES, "strong", 1e-3), rel=1e-12)
