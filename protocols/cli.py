@@ -11,6 +11,7 @@ import importlib
 import sys
 
 COMMAND_MODULES = (
+    "protocols.cli_calibrate",
     "protocols.cli_material",
     "protocols.cli_run",
     "protocols.cli_sph",

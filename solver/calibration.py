@@ -17,8 +17,8 @@ rigid footing on a half-space of the mean foam (Poisson ~ 0), the torsion stiffn
 K_h (a^2 + b^2) / 12, the friction radius hypot(a, b) / 3 and the foam-cage friction
 0.15 (that of the SPH cage). The held-out probe `sandwich_xy_held` is only compared.
 
-Residuals are per probe: each quantity's error over its probe's range (subsidence,
-tilt, moment) or over 0.1 mm (drift), RMS over the samples.
+Residuals are per probe: each quantity's error (subsidence, tilt, moment) over its
+SPH value plus a quarter of its range, the drift's over 0.5 mm; RMS over the samples.
 """
 from __future__ import annotations
 
@@ -35,8 +35,12 @@ from solver.macro_quasistatic import push
 #: Cage footprint (m): across the interface (x), along it (y).
 CAGE_ACROSS_M, CAGE_ALONG_M = 16e-3, 12e-3
 FRICTION = 0.15
-#: Drift normalisation (m): a tenth of a millimetre.
-DRIFT_SCALE_M = 1e-4
+#: Drift normalisation (m): half a millimetre (the free SPH cage's drift is a few
+#: tenths of a millimetre and noisy: its lateral contact force swings by +/-50 N).
+DRIFT_SCALE_M = 5e-4
+#: Errors are taken over |SPH value| + this share of the probe's range, so the
+#: small-load (elastic, pre-yield) part weighs as much as the large-load part.
+RELATIVE_FLOOR = 0.25
 #: Samples of each probe used in the fit (evenly spaced).
 FIT_SAMPLES = 60
 FOAM_KEYS = ("stiffness_n_per_m", "q0_n", "q1_n", "k1_m", "kp_n_per_m")
@@ -93,18 +97,24 @@ def simulate(mpar: np.ndarray, probe: ProbeData):
     return push(mpar, probe.force, probe.locked)
 
 
+def _scaled(model: np.ndarray, sph: np.ndarray, least: float) -> np.ndarray:
+    """Errors over |SPH| + RELATIVE_FLOOR x the probe's range (at least `least`)."""
+    span = max(float(np.abs(sph).max()), least)
+    return (model - sph) / (np.abs(sph) + RELATIVE_FLOOR * span)
+
+
 def probe_residual(mpar: np.ndarray, probe: ProbeData) -> np.ndarray:
     """Normalised residual vector of one probe (see the module docstring)."""
     r = simulate(mpar, probe)
     if r.done < probe.force.size:
         return np.full(3 * probe.force.size, 10.0)
-    parts = [(r.subsidence_m - probe.subsidence) / max(np.abs(probe.subsidence).max(), 1e-5)]
+    parts = [_scaled(r.subsidence_m, probe.subsidence, 1e-5)]
     if probe.name.startswith("u_"):
         return parts[0]      # a uniform cube holds no moment: only its backbone counts
     if probe.locked[4]:
-        parts.append((-r.wrench[:, 4] - (-probe.my)) / max(np.abs(probe.my).max(), 1e-3))
+        parts.append(_scaled(r.wrench[:, 4], probe.my, 1e-3))
     else:
-        parts.append((r.pose[:, 4] - probe.ry) / max(np.abs(probe.ry).max(), 1e-3))
+        parts.append(_scaled(r.pose[:, 4], probe.ry, 1e-3))
     if not probe.locked[0]:
         parts.append((r.pose[:, 0] - probe.ux) / DRIFT_SCALE_M)
     return np.concatenate(parts)
@@ -167,32 +177,45 @@ def _with_sandwich(values: dict, x) -> dict:
     return v
 
 
-def fit_sandwich(values: dict, probes: list[ProbeData]) -> dict:
+def fit_sandwich(values: dict, probes: list[ProbeData], fit_mix: bool) -> dict:
     from scipy.optimize import least_squares
+    lo, hi = np.array(SANDWICH_BOUNDS[0]), np.array(SANDWICH_BOUNDS[1])
+    use = np.array([True, fit_mix, True, True])
+    start = np.array([values[k] for k in SANDWICH_KEYS])
+
+    def full(x):
+        y = start.copy()
+        y[use] = x
+        return y
 
     def res(x):
-        mpar = pack(_with_sandwich(values, x))
+        mpar = pack(_with_sandwich(values, full(x)))
         return np.concatenate([probe_residual(mpar, p) for p in probes])
 
-    sol = least_squares(res, np.array(SANDWICH_START), bounds=SANDWICH_BOUNDS,
-                        x_scale=np.array([1e-3, 0.05, 1.0, 1e-3]), diff_step=1e-3, max_nfev=300)
-    return _with_sandwich(values, sol.x)
+    sol = least_squares(res, np.clip(start[use], lo[use], hi[use]), bounds=(lo[use], hi[use]),
+                        x_scale=np.array([1e-3, 0.05, 1.0, 1e-3])[use], diff_step=1e-3,
+                        max_nfev=300)
+    return _with_sandwich(values, full(sol.x))
 
 
-def fit_all(values: dict, foams: dict, sandwich: list[ProbeData]) -> dict:
+def fit_all(values: dict, foams: dict, sandwich: list[ProbeData], fit_mix: bool) -> dict:
     """Stage 3: everything on every fitted probe (log-parameters for the backbones)."""
     from scipy.optimize import least_squares
     keys = [f"{f}_{k}" for f in ("weak", "strong") for k in FOAM_KEYS]
-    lo = list(np.log(FOAM_BOUNDS[0])) * 2 + list(SANDWICH_BOUNDS[0])
-    hi = list(np.log(FOAM_BOUNDS[1])) * 2 + list(SANDWICH_BOUNDS[1])
-    x0 = [math.log(values[k]) for k in keys] + [values[k] for k in SANDWICH_KEYS]
+    use = np.array([True, fit_mix, True, True])
+    skeys = [k for k, u in zip(SANDWICH_KEYS, use) if u]
+    lo = list(np.log(FOAM_BOUNDS[0])) * 2 + list(np.array(SANDWICH_BOUNDS[0])[use])
+    hi = list(np.log(FOAM_BOUNDS[1])) * 2 + list(np.array(SANDWICH_BOUNDS[1])[use])
+    x0 = [math.log(values[k]) for k in keys] + [values[k] for k in skeys]
     x0 = np.clip(x0, np.array(lo) + 1e-9, np.array(hi) - 1e-9)
 
     def unpack(x):
         v = dict(values)
         for k, val in zip(keys, np.exp(x[:10])):
             v[k] = float(val)
-        return _with_sandwich(v, x[10:])
+        for k, val in zip(skeys, x[10:]):
+            v[k] = float(val)
+        return _with_sandwich(v, [v[k] for k in SANDWICH_KEYS])
 
     def res(x):
         v = unpack(x)
@@ -203,6 +226,10 @@ def fit_all(values: dict, foams: dict, sandwich: list[ProbeData]) -> dict:
 
     sol = least_squares(res, x0, bounds=(lo, hi), diff_step=1e-3, max_nfev=200)
     return unpack(sol.x)
+
+
+#: Probes the fit cannot do without.
+REQUIRED = ("sandwich_locked", "sandwich_free")
 
 
 @dataclass
@@ -232,30 +259,135 @@ class Calibration:
 
 
 def calibrate(results: dict[str, ProbeResult], joint: bool = True) -> Calibration:
-    """Fit every stage to the probe results (name -> ProbeResult); SI throughout."""
+    """Fit the element to the probe results (name -> ProbeResult); SI throughout.
+
+    The two sandwich probes are required. With both uniform probes the backbones are
+    fitted to them first and the load sharing chi is fitted; without them the sandwich
+    probes alone fix the backbones (the free push loads each half with half the force,
+    so its subsidence and tilt give each backbone, the locked one their sum) and chi
+    stays 0 (it would only trade against the backbones)."""
+    from solver.errors import SpecimenError
+    for name in REQUIRED:
+        if name not in results:
+            raise SpecimenError("probe", name, "a cached or run SPH probe (required by the fit)",
+                                "calibration")
     material = next(iter(results.values())).material
     resolution = next(iter(results.values())).resolution
     data = {n: ProbeData.of(r) for n, r in results.items()}
+    foams = {f: data[f"u_{f}_locked"] for f in ("weak", "strong") if f"u_{f}_locked" in data}
+    fit_mix = len(foams) == 2
     values = geometric_values(material)
     values.update(dict(zip(SANDWICH_KEYS, SANDWICH_START)))
+    if not fit_mix:
+        values["mix"] = 0.0
     values["lever_y_m"] = values["lever_m"] * CAGE_ALONG_M / CAGE_ACROSS_M
-    for foam in ("weak", "strong"):
+    guess = initial_foam_guess(data["sandwich_locked"])
+    for foam, scale in (("weak", 0.7), ("strong", 1.3)):
         values.update(dict(zip((f"{foam}_{k}" for k in FOAM_KEYS),
-                               initial_foam_guess(data[f"u_{foam}_locked"]))))
-        values = fit_foam(values, foam, data[f"u_{foam}_locked"])
-    sandwich = [data["sandwich_locked"], data["sandwich_free"]]
-    values = fit_sandwich(values, sandwich)
-    foams = {"weak": data["u_weak_locked"], "strong": data["u_strong_locked"]}
+                               [g * (scale if i in (0, 1, 2, 4) else 1.0)
+                                for i, g in enumerate(guess)])))
+    for foam, probe in foams.items():
+        values.update(dict(zip((f"{foam}_{k}" for k in FOAM_KEYS), initial_foam_guess(probe))))
+        values = fit_foam(values, foam, probe)
+    sandwich = [data[n] for n in REQUIRED]
+    values = fit_sandwich(values, sandwich, fit_mix)
     if joint:
-        values = fit_all(values, foams, sandwich)
+        values = fit_all(values, foams, sandwich, fit_mix)
     residual = {f"u_{f}_locked": rms(probe_residual(pack(_uniform(values, f)), p))
                 for f, p in foams.items()}
     mpar = pack(values)
     residual.update({p.name: rms(probe_residual(mpar, p)) for p in sandwich})
-    held = {n: rms(probe_residual(mpar, data[n])) for n in data
-            if not next(s for s in PROBES if s.name == n).fitted}
+    held = {}
+    for n, p in data.items():
+        if n in residual:
+            continue
+        if n.startswith("u_"):
+            f = n.split("_")[1]
+            held[n] = rms(probe_residual(pack(_uniform(values, f)), p))
+        else:
+            held[n] = rms(probe_residual(mpar, p))
     runs = [{"probe": r.name, "particles": r.particles, "wall_s": round(r.wall_s, 1),
              "max_ke_ratio": r.max_ke_ratio, "date": r.date, "edge_m": r.edge_m,
-             "peak_n": r.peak_n} for r in results.values()]
+             "peak_n": r.peak_n, "fitted": r.name in residual} for r in results.values()]
     return Calibration(material, resolution, values, residual, held, runs,
                        time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise TypeError(f"no TOML form for {v!r}")
+
+
+def dumps(tables: dict) -> str:
+    """TOML text of the calibration tables (scalars, tables of scalars, one array of
+    tables `provenance.runs`): the few forms this file uses, no general writer."""
+    lines = []
+    for k, v in tables.items():
+        if not isinstance(v, dict):
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in tables.items():
+        if isinstance(v, dict):
+            lines.append(f"\n[{k}]")
+            subs = []
+            for kk, vv in v.items():
+                if isinstance(vv, list):
+                    subs.append((kk, vv))
+                else:
+                    lines.append(f"{kk} = {_toml_value(vv)}")
+            for kk, rows in subs:
+                for row in rows:
+                    lines.append(f"\n[[{k}.{kk}]]")
+                    lines.extend(f"{a} = {_toml_value(b)}" for a, b in row.items())
+    return "\n".join(lines) + "\n"
+
+
+def write(cal: Calibration, path) -> None:
+    """Write the calibration file atomically (a temporary file renamed): never half-written."""
+    from pathlib import Path
+    p = Path(path)
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(dumps(cal.tables()))
+    tmp.replace(p)
+
+
+def at_forces(force, values, forces_n):
+    """Values (per sample) where the loading first reaches each force (N), by linear
+    interpolation on the rising branch up to the first peak."""
+    f = np.asarray(force)
+    top = int(np.argmax(f >= f.max() - 1e-9))
+    rising = np.maximum.accumulate(f[:top + 1])
+    keep = np.concatenate([[True], np.diff(rising) > 0])
+    return np.interp(forces_n, rising[keep], np.asarray(values)[:top + 1][keep])
+
+
+def report(cal: Calibration, results: dict[str, ProbeResult],
+           forces_n=(1000.0, 2000.0, 3000.0, 4000.0)) -> dict:
+    """Residual per probe and, per sandwich probe and force, subsidence (mm) and tilt
+    (deg) of the SPH and of the calibrated element."""
+    mpar = pack(cal.values)
+    table = []
+    for name, res in results.items():
+        if not name.startswith("sandwich"):
+            continue
+        data = ProbeData.of(res, samples=len(res.force_n))
+        r = simulate(mpar, data)
+        f = np.asarray(forces_n)
+        cols = {"sph_subsidence_mm": at_forces(data.force, data.subsidence, f) * 1e3,
+                "macro_subsidence_mm": at_forces(data.force, r.subsidence_m, f) * 1e3,
+                "sph_tilt_deg": np.degrees(at_forces(data.force, np.abs(data.ry), f)),
+                "macro_tilt_deg": np.degrees(at_forces(data.force, np.abs(r.pose[:, 4]), f)),
+                "sph_moment_nm": at_forces(data.force, data.my, f),
+                "macro_moment_nm": at_forces(data.force, r.wrench[:, 4], f)}
+        for i, fn in enumerate(f):
+            table.append({"probe": name, "force_kn": fn / 1e3,
+                          **{k: float(v[i]) for k, v in cols.items()}})
+    return {"material": cal.material, "resolution": cal.resolution,
+            "residual": {**cal.residual, **{f"{k} (held out)": v for k, v in cal.held_out.items()}},
+            "table": table, "parameters": cal.values}

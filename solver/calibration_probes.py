@@ -113,14 +113,16 @@ def probe_path(material: str, resolution: int, name: str, directory: Path | None
     return Path(directory or DATA_DIR) / f"{material}_r{resolution}_{name}.json"
 
 
-def run_probe(spec: ProbeSpec, material: str, resolution: int, samples: int = 160) -> ProbeResult:
+def run_probe(spec: ProbeSpec, material: str, resolution: int, samples: int = 160,
+              on_sample=None) -> ProbeResult:
     """Run one probe with the SPH solver; a SimulationError or a non-finite history
     becomes ProbeFailed naming the probe."""
     from solver.sph import SimulationError, drivers
     try:
         r = drivers.cage_force_ramp(PEAK_N, material, resolution, edge=EDGE_M,
                                     locked=spec.locked, uniform=spec.uniform,
-                                    load_path=spec.load_path, samples=samples)
+                                    load_path=spec.load_path, samples=samples,
+                                    on_sample=on_sample)
     except SimulationError as err:
         raise ProbeFailed(spec.name, str(err)) from err
     h = r.history.arrays()

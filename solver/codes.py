@@ -51,7 +51,9 @@ STATUS_FAILED = 2
 FOAM_LINEAR = 0       # constant 6x6 stiffness (solver/linear.py)
 FOAM_WINKLER = 1      # reduced Winkler bed (solver/winkler.py)
 FOAM_PROXY = 2        # tangent proxy of a host-solved model, e.g. SPH (solver/proxy.py)
-FOAM_NAMES = ("linear", "winkler", "proxy")
+FOAM_MACRO = 3        # macro-element calibrated to SPH (solver/macro_element.py; its
+                      # block's layout: solver/macro_layout.py)
+FOAM_NAMES = ("linear", "winkler", "proxy", "macro")
 
 #: Fixture-coupling codes (par[P_FIXTURE]).
 FIXTURE_WELD = 0      # FC indenter welded to the cage top: cage pose = rig pose

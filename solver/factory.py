@@ -3,6 +3,9 @@
 A specimen registers its builder with `register(name, builder)`; the builder takes
 `(family, fixture, **options)` and returns a `solver.specimen.Specimen`. Shipped:
 
+- `macro` (the default, DEFAULT): the macro-element calibrated to SPH
+  (solver/macro_element.py) in the given fixture coupling; option `calibration`: a
+  calibration file of the family (default: the shipped solver/macro_<family>.toml);
 - `winkler`: the reduced Winkler bed in the given fixture coupling (FC weld or BSJ);
 - `linear`: a stiffness at the attachment point, always welded (the same K under
   either set-up), which is what controller analysis needs;
@@ -18,6 +21,7 @@ import numpy as np
 from solver.errors import SpecimenError
 from solver.fixtures import FixtureCoupling
 from solver.linear import LinearFoam
+from solver.macro_element import build_foam as build_macro
 from solver.specimen import Specimen
 from solver.winkler import WinklerParams, build_foam, load_params
 
@@ -67,6 +71,19 @@ def _no_options(name: str, options: dict) -> None:
             raise SpecimenError(k, v, f"not set: the {name} specimen takes no such option")
 
 
+def _macro(family, fixture, materials=None, winkler_overrides=None, calibration=None,
+           **options):
+    _no_options("macro", options)
+    if materials is not None:
+        raise SpecimenError("materials", materials, "not set: the macro-element is calibrated "
+                            "per foam family (vivo-bench calibrate --from-sph)")
+    if winkler_overrides is not None:
+        raise SpecimenError("winkler_overrides", winkler_overrides,
+                            "not set: they apply to the winkler specimen only")
+    return Specimen(build_macro(family, calibration), fixture or FixtureCoupling())
+
+
+register("macro", _macro)
 register("winkler", _winkler)
 register("linear", _linear)
 
@@ -80,5 +97,7 @@ def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = N
                            winkler_overrides=winkler_overrides, **options)
 
 
+#: The specimen `run`, `compare` and everything built on them use unless told.
+DEFAULT = "macro"
 #: Registered names at import (the CLI's choices).
 SPECIMENS = names()

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from solver.codes import (FOAM_LINEAR, FOAM_PROXY, FOAM_WINKLER, P_FOAM_PAR, P_FOAM_STATE,
-                          STATUS_FAILED)
+from solver.codes import (FOAM_LINEAR, FOAM_MACRO, FOAM_PROXY, FOAM_WINKLER, P_FOAM_PAR,
+                          P_FOAM_STATE, STATUS_FAILED)
 from solver.linear import foam_linear
+from solver.macro_element import foam_macro
 from solver.proxy import foam_proxy
 from solver.winkler import foam_winkler
 
@@ -22,6 +23,8 @@ def foam_wrench(kind, par, state, cp, commit, w):
     so = int(par[P_FOAM_STATE])
     if kind == FOAM_WINKLER:
         return foam_winkler(par, po, state, so, cp, commit, w)
+    if kind == FOAM_MACRO:
+        return foam_macro(par, po, state, so, cp, commit, w)
     if kind == FOAM_LINEAR:
         return foam_linear(par, po, state, so, cp, commit, w)
     if kind == FOAM_PROXY:

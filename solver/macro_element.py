@@ -48,10 +48,12 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPATCH,
+from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPAR, NPATCH,
+                                 NSTATE,
                                  P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
                                  P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
-                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP)
+                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_A, W_ACT, W_CX, W_CY,
+                                 W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V)
 
 _SX = np.array(PATCH_SX)
 _SY = np.array(PATCH_SY)
@@ -59,26 +61,6 @@ _FOAM = np.array(PATCH_FOAM, dtype=np.int64)
 #: Relative yield residual below which a patch counts as on its surface.
 _TOL = 1e-10
 _PASSES = 2 * NPATCH
-
-
-@njit(cache=True)
-def rotation_matrix(rv, R):
-    """Rodrigues: R (3x3, body -> world) of rotation vector rv (rad)."""
-    th = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
-    if th < 1e-12:
-        s, c1 = 1.0, 0.5
-    else:
-        s, c1 = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
-    kx, ky, kz = rv[0], rv[1], rv[2]
-    R[0, 0] = 1.0 - c1 * (ky * ky + kz * kz)
-    R[1, 1] = 1.0 - c1 * (kx * kx + kz * kz)
-    R[2, 2] = 1.0 - c1 * (kx * kx + ky * ky)
-    R[0, 1] = -s * kz + c1 * kx * ky
-    R[1, 0] = s * kz + c1 * kx * ky
-    R[0, 2] = s * ky + c1 * kx * kz
-    R[2, 0] = -s * ky + c1 * kx * kz
-    R[1, 2] = -s * kx + c1 * ky * kz
-    R[2, 1] = s * kx + c1 * ky * kz
 
 
 @njit(cache=True)
@@ -106,16 +88,18 @@ def elastic_stiffness(mpar, m):
 
 
 @njit(cache=True)
-def _solve_active(A, r, active, n, out):
-    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting); inactive x = 0."""
-    M = np.zeros((n, n + 1))
+def _solve_active(A, r, active, n, M, out):
+    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting); inactive x = 0.
+    M: (n, n + 1) scratch."""
     for i in range(n):
         for j in range(n):
-            if active[i] and active[j]:
+            if active[i] > 0.5 and active[j] > 0.5:
                 M[i, j] = A[i, j]
             elif i == j:
                 M[i, j] = 1.0
-        M[i, n] = r[i] if active[i] else 0.0
+            else:
+                M[i, j] = 0.0
+        M[i, n] = r[i] if active[i] > 0.5 else 0.0
     for c in range(n):
         p = M[c, c]
         for i in range(c + 1, n):
@@ -131,15 +115,36 @@ def _solve_active(A, r, active, n, out):
 
 
 @njit(cache=True)
+def _plastic_tilts(cy, cx, kap, n):
+    syp = 0.0
+    sxp = 0.0
+    for j in range(n):
+        syp += cy[j] * kap[j]
+        sxp += cx[j] * kap[j]
+    return syp, sxp
+
+
+@njit(cache=True)
 def macro_wrench(mpar, state, cp, commit, w):
     """Foam wrench on the cage (N, N.m; world axes, about its bottom-face centre) for the
     cage pose cp (m, rotation vector rad, relative to the zero-load rest pose).
-    Commits crushing, slip and dissipation into `state` when `commit`. Returns 0, or 2
-    if the response is not finite (state untouched)."""
-    R = np.empty((3, 3))
-    rotation_matrix(cp[3:6], R)
-    sy = -R[2, 0]
-    sx = R[2, 1]
+    Commits crushing, slip and dissipation into `state` when `commit` (its scratch
+    entries W_* are overwritten either way). Returns 0, or 2 if the response is not
+    finite (state untouched)."""
+    n = NPATCH
+    # rotation matrix entries used (Rodrigues): the tilt sines and the spin map
+    kx, ky, kz = cp[3], cp[4], cp[5]
+    th = math.sqrt(kx * kx + ky * ky + kz * kz)
+    if th < 1e-12:
+        sn, c1 = 1.0, 0.5
+    else:
+        sn, c1 = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    r00 = 1.0 - c1 * (ky * ky + kz * kz)
+    r11 = 1.0 - c1 * (kx * kx + kz * kz)
+    r01 = -sn * kz + c1 * kx * ky
+    r10 = sn * kz + c1 * kx * ky
+    sy = sn * ky - c1 * kx * kz          # -R[2, 0]
+    sx = sn * kx + c1 * ky * kz          # R[2, 1]
     wc = -cp[2]
     e = mpar[P_LEVER]
     ey = mpar[P_LEVER_Y]
@@ -148,59 +153,45 @@ def macro_wrench(mpar, state, cp, commit, w):
     dd = mpar[P_DEPTH]
     kh = mpar[P_KH]
     g = kc + kh * dd * dd
-    n = NPATCH
-    x = np.empty(n)
-    y = np.empty(n)
-    d = np.empty(n)
-    k = np.empty(n)
-    cy = np.empty(n)
-    cx = np.empty(n)
-    kap = np.empty(n)
-    kap0 = np.empty(n)
-    sxx = 0.0
-    syy = 0.0
+    d = state[W_D:W_D + n]
+    k = state[W_K:W_K + n]
+    cy = state[W_CY:W_CY + n]
+    cx = state[W_CX:W_CX + n]
+    kap = state[W_KAP:W_KAP + n]
+    V = state[W_V:W_V + n]
+    r = state[W_R:W_R + n]
+    dq = state[W_DQ:W_DQ + n]
+    dk = state[W_DK:W_DK + n]
+    active = state[W_ACT:W_ACT + n]
+    A = state[W_A:W_A + n * n].reshape((n, n))
+    M = state[W_M:W_M + n * (n + 1)].reshape((n, n + 1))
+    # four patches at (+/-e, +/-e_y): sum x^2 = 4 e^2, sum y^2 = 4 e_y^2
     for j in range(n):
-        x[j] = _SX[j] * side * e
-        y[j] = _SY[j] * ey
-        sxx += x[j] * x[j]
-        syy += y[j] * y[j]
-    for j in range(n):
-        d[j] = wc + x[j] * sy - y[j] * sx
+        x = _SX[j] * side * e
+        y = _SY[j] * ey
+        d[j] = wc + x * sy - y * sx
         k[j] = 0.25 * elastic_stiffness(mpar, _FOAM[j])
-        cy[j] = x[j] / sxx
-        cx[j] = -y[j] / syy
+        cy[j] = x / (4.0 * e * e)
+        cx[j] = -y / (4.0 * ey * ey)
         kap[j] = state[S_KAPPA + j]
-        kap0[j] = kap[j]
+        dk[j] = 0.0
     slx = state[S_SLIP]
     sly = state[S_SLIP + 1]
-    V = np.empty(n)
-    X = np.empty(n)
-    r = np.empty(n)
-    dq = np.empty(n)
-    A = np.empty((n, n))
-    dk = np.zeros(n)
-    active = np.zeros(n, dtype=np.bool_)
-    hx = 0.0
-    hy = 0.0
     for it in range(2):
-        # loads at the current plastic state
-        syp = 0.0
-        sxp = 0.0
-        for j in range(n):
-            syp += cy[j] * kap[j]
-            sxp += cx[j] * kap[j]
+        syp, sxp = _plastic_tilts(cy, cx, kap, n)
         hx = kh * (cp[0] - slx - dd * syp)
         hy = kh * (cp[1] - sly + dd * sxp)
         worst = 0.0
         for j in range(n):
             el = d[j] - kap[j]
             V[j] = k[j] * el if el > 0.0 else 0.0
-            X[j] = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
+            xj = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
             q, dq[j] = backbone(mpar, _FOAM[j], kap[j])
-            r[j] = X[j] - 0.25 * q
+            r[j] = xj - 0.25 * q
             dq[j] *= 0.25
-            active[j] = r[j] > _TOL * max(q, 1.0) and V[j] > 0.0
-            if active[j]:
+            on = r[j] > _TOL * max(q, 1.0) and V[j] > 0.0
+            active[j] = 1.0 if on else 0.0
+            if on:
                 worst = max(worst, r[j] / max(q, 1.0))
         if worst == 0.0:
             break
@@ -209,34 +200,32 @@ def macro_wrench(mpar, state, cp, commit, w):
                 A[a, b] = g * (cy[a] * cy[b] + cx[a] * cx[b])
             A[a, a] += dq[a] + (k[a] if d[a] - kap[a] > 0.0 else 0.0)
         for _ in range(_PASSES):
-            _solve_active(A, r, active, n, dk)
+            _solve_active(A, r, active, n, M, dk)
             changed = False
             for j in range(n):
-                if active[j] and dk[j] < 0.0:
-                    active[j] = False
+                if active[j] > 0.5 and dk[j] < 0.0:
+                    active[j] = 0.0
                     changed = True
             if changed:
                 continue
             # an inactive patch pushed past its surface by the others' flow joins
             for j in range(n):
-                if not active[j] and V[j] > 0.0:
+                if active[j] < 0.5 and V[j] > 0.0:
                     res = r[j]
                     for b in range(n):
                         res -= A[j, b] * dk[b]
                     if res > _TOL * max(1.0, abs(r[j])):
-                        active[j] = True
+                        active[j] = 1.0
                         changed = True
             if not changed:
                 break
         for j in range(n):
-            if active[j] and dk[j] > 0.0:
+            if active[j] > 0.5 and dk[j] > 0.0:
                 kap[j] += dk[j]
     # final loads on the committed plastic state
-    syp = 0.0
-    sxp = 0.0
-    for j in range(n):
-        syp += cy[j] * kap[j]
-        sxp += cx[j] * kap[j]
+    syp, sxp = _plastic_tilts(cy, cx, kap, n)
+    hx = kh * (cp[0] - slx - dd * syp)
+    hy = kh * (cp[1] - sly + dd * sxp)
     vt = 0.0
     qsy = 0.0
     qsx = 0.0
@@ -245,14 +234,11 @@ def macro_wrench(mpar, state, cp, commit, w):
         el = d[j] - kap[j]
         V[j] = k[j] * el if el > 0.0 else 0.0
         vt += V[j]
-        qsy += V[j] * x[j]
-        qsx -= V[j] * y[j]
-        X[j] = V[j] - cy[j] * (kc * syp - dd * (kh * (cp[0] - slx - dd * syp))) \
-            - cx[j] * (kc * sxp + dd * (kh * (cp[1] - sly + dd * sxp)))
-        diss += max(X[j], 0.0) * (kap[j] - kap0[j])
+        qsy += V[j] * _SX[j] * side * e
+        qsx -= V[j] * _SY[j] * ey
+        xj = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
+        diss += max(xj, 0.0) * (kap[j] - state[S_KAPPA + j])
     # lateral: Coulomb cap mu V on the elastic trial, the excess slips
-    hx = kh * (cp[0] - slx - dd * syp)
-    hy = kh * (cp[1] - sly + dd * sxp)
     cap = mpar[P_MU] * vt
     hm = math.sqrt(hx * hx + hy * hy)
     if hm > cap:
@@ -274,8 +260,8 @@ def macro_wrench(mpar, state, cp, commit, w):
         tsl = ntsl
         t = nt
     # moments the cage puts on the foam: virtual work of (qsx, qsy) on the world spin
-    mx = qsx * R[1, 1] - qsy * R[1, 0]
-    my = qsy * R[0, 0] - qsx * R[0, 1]
+    mx = qsx * r11 - qsy * r10
+    my = qsy * r00 - qsx * r01
     w[0] = -hx
     w[1] = -hy
     w[2] = vt
@@ -298,9 +284,10 @@ def macro_wrench(mpar, state, cp, commit, w):
 
 
 @njit(cache=True)
-def respond_macro_fc(mpar, state, pose, wrench):
-    """FC weld: the cage pose is the rig pose; the foam wrench goes to the rig."""
-    return macro_wrench(mpar, state, pose, True, wrench)
+def foam_macro(par, po, state, so, cp, commit, w):
+    """The seam's foam entry (solver/codes.py): this model's blocks start at par[po]
+    and state[so]."""
+    return macro_wrench(par[po:po + NPAR], state[so:so + NSTATE], cp, commit, w)
 
 
 # ---------------------------------------------------------------- parameters (host)
@@ -312,7 +299,7 @@ from pathlib import Path  # noqa: E402
 
 from solver import macro_layout as L  # noqa: E402
 from solver.materials.errors import read_toml  # noqa: E402
-from solver.specimen import SpecimenError  # noqa: E402
+from solver.errors import SpecimenError  # noqa: E402
 
 #: Calibration file format this version reads and writes.
 FORMAT = 1
@@ -423,3 +410,45 @@ def shipped_materials() -> list[str]:
 
 def initial_state() -> np.ndarray:
     return np.zeros(L.NSTATE)
+
+
+class MacroFoam:
+    """The macro-element as a foam model of the seam (solver/codes.py); its fixture
+    coupling (FC weld, BSJ joint) is added by `solver.specimen.Specimen`."""
+
+    name = "macro"
+
+    def __init__(self, params: MacroParams):
+        from solver.codes import FOAM_MACRO
+        self.kind = FOAM_MACRO
+        self.params = params
+        self._par = params.packed()
+
+    def parameters(self) -> np.ndarray:
+        return self._par
+
+    def initial_state(self) -> np.ndarray:
+        return initial_state()
+
+    def fields_of(self, block: np.ndarray) -> dict:
+        return {"patch_plastic_settlement_m": block[L.S_KAPPA:L.S_KAPPA + L.NPATCH].copy(),
+                "lateral_slip_m": block[L.S_SLIP:L.S_SLIP + 2].copy(),
+                "dissipated_j": float(block[L.S_DISS])}
+
+    @property
+    def weak_side(self) -> int:
+        return int(self.params.weak_side)
+
+    def describe(self) -> dict:
+        p = self.params
+        d = {"name": self.name, "material_family": p.material, "calibration": p.source,
+             "calibration_resolution_per_edge": p.provenance.get("resolution_per_edge"),
+             "calibration_date": p.provenance.get("date")}
+        d.update(p.values)
+        return d
+
+
+def build_foam(family: str = "CF-Issa", calibration: str | Path | None = None) -> MacroFoam:
+    """The macro-element of a foam family from its shipped calibration (or a user's
+    file made by `vivo-bench calibrate --from-sph`)."""
+    return MacroFoam(load_params(family, calibration))

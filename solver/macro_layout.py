@@ -52,4 +52,18 @@ S_KAPPA = 6      # plastic settlement of each patch (NPATCH), m (only grows: cru
 S_SLIP = 10      # lateral plastic slip x, y (2), m
 S_TSLIP = 12     # torsional plastic slip, rad
 S_DISS = 13      # energy dissipated so far, J
-NSTATE = 14
+# -- scratch (not state: overwritten by every call; kept in the state vector so the
+#    per-tick kernel allocates nothing)
+W_D = 14         # patch compressions (NPATCH), m
+W_K = W_D + NPATCH        # patch stiffness (NPATCH), N/m
+W_CY = W_K + NPATCH       # d(plastic tilt about y)/d kappa_j (NPATCH), 1/m
+W_CX = W_CY + NPATCH      # d(plastic tilt about x)/d kappa_j (NPATCH), 1/m
+W_KAP = W_CX + NPATCH     # trial plastic settlements (NPATCH), m
+W_V = W_KAP + NPATCH      # patch loads (NPATCH), N
+W_R = W_V + NPATCH        # yield residuals (NPATCH), N
+W_DQ = W_R + NPATCH       # hardening slopes (NPATCH), N/m
+W_DK = W_DQ + NPATCH      # settlement increments (NPATCH), m
+W_ACT = W_DK + NPATCH     # active flags (NPATCH), 0 | 1
+W_A = W_ACT + NPATCH      # consistency matrix (NPATCH^2), N/m
+W_M = W_A + NPATCH * NPATCH   # its elimination copy (NPATCH (NPATCH + 1))
+NSTATE = W_M + NPATCH * (NPATCH + 1)

@@ -135,3 +135,66 @@ def test_backbone_mixing():
     qw, _ = backbone(m, 0, 1e-3)
     assert qw == pytest.approx(0.9 * backbone_q(VALUES, "weak", 1e-3)
                                + 0.1 * backbone_q(VALUES, "strong", 1e-3), rel=1e-12)
+
+
+# ---------------------------------------------------------------- calibration files
+
+def _tables(**changes):
+    from solver.calibration import Calibration
+    t = Calibration("CF-Issa", 8, dict(VALUES), {}, {}, [], "2026-12-16T00:00:00Z").tables()
+    t.update(changes)
+    return t
+
+
+def _load(tmp_path, tables, material="CF-Issa"):
+    from solver.calibration import dumps
+    from solver.macro_element import load_params
+    p = tmp_path / "reduced.toml"
+    p.write_text(dumps(tables))
+    return load_params(material, p)
+
+
+def test_calibration_file_round_trips(tmp_path):
+    p = _load(tmp_path, _tables())
+    assert p.values == pytest.approx(VALUES)
+    assert p.provenance["resolution_per_edge"] == 8
+
+
+@pytest.mark.parametrize("changes, field, allowed", [
+    ({"material": "CF-Schulze"}, "material", "CF-Issa"),
+    ({"format": 2}, "format", "newer"),
+    ({"format": "1"}, "format", "integer"),
+    ({"weak_side": "left"}, "weak_side", "negative_x"),
+])
+def test_calibration_file_header_errors_name_field_value_allowed(tmp_path, changes, field, allowed):
+    from solver.errors import SpecimenError
+    with pytest.raises(SpecimenError) as exc:
+        _load(tmp_path, _tables(**changes))
+    assert exc.value.field == field
+    assert allowed in exc.value.allowed
+    assert repr(changes[field]) in str(exc.value)
+
+
+def test_calibration_file_missing_parameter(tmp_path):
+    from solver.errors import SpecimenError
+    t = _tables()
+    del t["parameters"]["lever_m"]
+    with pytest.raises(SpecimenError) as exc:
+        _load(tmp_path, t)
+    assert exc.value.field == "parameters.lever_m" and exc.value.value == "missing"
+    assert "[0.0001, 0.05]" in exc.value.allowed
+
+
+@pytest.mark.parametrize("text, field", [("nan", "parameters.weak_q0_n"),
+                                          ("inf", "parameters.weak_q0_n"),
+                                          ("-5.0", "parameters.weak_q0_n")])
+def test_calibration_file_non_finite_or_out_of_range(tmp_path, text, field):
+    from solver.calibration import dumps
+    from solver.errors import SpecimenError
+    from solver.macro_element import load_params
+    body = dumps(_tables()).replace("weak_q0_n = 1500.0", f"weak_q0_n = {text}")
+    p = tmp_path / "reduced.toml"
+    p.write_text(body)
+    with pytest.raises(SpecimenError) as exc:
+        load_params("CF-Issa", p)
+    assert exc.value.field == field and "finite" in exc.value.allowed
