@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="probe-result cache (default: the package's solver/calibration_data)")
     p.add_argument("--rerun", action="store_true", help="run every probe even if cached")
+    p.add_argument("--cached-only", action="store_true",
+                   help="run no SPH: fit the cached probes (the two sandwich pushes are required; "
+                        "a missing uniform or held-out probe is left out and said so)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=_calibrate)
@@ -58,11 +61,18 @@ def _calibrate(args) -> int:
     cache = Path(args.cache) if args.cache else cp.DATA_DIR
     if args.cache and not cache.is_dir():
         return _bad("--cache", args.cache, "an existing directory")
+    if args.cached_only and args.rerun:
+        return _bad("--cached-only", True, "not with --rerun")
     results = {}
     todo = []
     for spec in cp.PROBES:
         hit = None if args.rerun else cp.load(args.material, args.resolution, spec.name, cache)
-        if hit is None:
+        if hit is None and args.cached_only:
+            if spec.name in calibration.REQUIRED:
+                return _bad("--cached-only", True, f"a cache holding probe {spec.name} for "
+                            f"{args.material} at {args.resolution} per edge ({cache})")
+            print(f"vivo-bench: note: probe {spec.name} not cached: left out", file=sys.stderr)
+        elif hit is None:
             todo.append(spec)
         else:
             results[spec.name] = hit

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 
-from solver.factory import SPECIMENS
+from solver.factory import DEFAULT as DEFAULT_SPECIMEN, SPECIMENS
 from solver.materials import FOAM_FAMILIES
 
 ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
@@ -28,7 +28,8 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
 
 
 def _common(p) -> None:
-    p.add_argument("--specimen", default="winkler", choices=SPECIMENS)
+    p.add_argument("--specimen", default=DEFAULT_SPECIMEN, choices=SPECIMENS,
+                   help=f"specimen model (default {DEFAULT_SPECIMEN}: the macro-element calibrated to SPH)")
     p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="gain set (default: the shipped pre-calibrated servo response)")

@@ -18,11 +18,12 @@ from protocols.plans import PLANS, check_parameters, sample_id
 from protocols.errors import PlanError
 from protocols.recording import HDF5Recorder
 from rig.commands import RigCommands
+from solver.factory import DEFAULT as DEFAULT_SPECIMEN
 from rig.coordinates import to_setting
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 
 
-def run_sop(setup: str = "fc", specimen: str = "winkler", material: str = "CF-Issa",
+def run_sop(setup: str = "fc", specimen: str = DEFAULT_SPECIMEN, material: str = "CF-Issa",
             gains=None, speedup: float = 1.0, out=None, overwrite: bool = False,
             tick_s: float | None = None, peak_n: float = 4000.0, preload_n: float = 10.0,
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,

@@ -20,6 +20,7 @@ from rig.axes import (AXES, CAPACITY, DISPLACEMENT, FORCE, MODES, axis_index, ch
 from rig.clock import Clock
 from rig.config import COORDINATES, RigConfig, load_config
 from rig.coordinates import from_setting, to_setting
+from solver.factory import DEFAULT as DEFAULT_SPECIMEN
 from rig.errors import RigError
 from rig.event_monitor import Monitor
 from rig.fixtures import coupling
@@ -42,7 +43,7 @@ class RigCommands:
         self.log: list[tuple] = []
 
     @classmethod
-    def create(cls, setup: str = "fc", specimen: str = "winkler", material: str = "CF-Issa",
+    def create(cls, setup: str = "fc", specimen: str = DEFAULT_SPECIMEN, material: str = "CF-Issa",
                gains: str | Path | GainSet | None = None, speedup: float = 1.0,
                tick_s: float | None = None, config: RigConfig | None = None,
                pushrod_length_m: float | None = None, joint_friction: float | None = None,

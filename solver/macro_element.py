@@ -61,6 +61,8 @@ _FOAM = np.array(PATCH_FOAM, dtype=np.int64)
 #: Relative yield residual below which a patch counts as on its surface.
 _TOL = 1e-10
 _PASSES = 2 * NPATCH
+#: Relative yield residual above which the corrector pass runs.
+_CORRECT = 1e-6
 
 
 @njit(cache=True)
@@ -193,7 +195,9 @@ def macro_wrench(mpar, state, cp, commit, w):
             active[j] = 1.0 if on else 0.0
             if on:
                 worst = max(worst, r[j] / max(q, 1.0))
-        if worst == 0.0:
+        # the corrector pass only when the linearised hardening left more than a
+        # millionth of the load off the surface (the next tick starts from it anyway)
+        if worst == 0.0 or (it > 0 and worst < _CORRECT):
             break
         for a in range(n):
             for b in range(n):

@@ -1,0 +1,164 @@
+"""The shipped macro-element calibrations against their cached SPH probes, their
+smoothness in every parameter, the FC vs BSJ answer on the rig, and the calibrate
+command's refusals."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from solver import calibration as C
+from solver import calibration_probes as P
+from solver.macro_element import BOUNDS, load_params, shipped_materials
+from solver.macro_quasistatic import push
+
+FAMILIES = ("CF-Issa", "CF-Schulze")
+#: Stated tolerances (RMS of the normalised errors, solver/calibration.py): the fitted
+#: probes within FIT_TOL, the held-out x-y-held push within HELD_OUT_TOL.
+FIT_TOL = 0.20
+HELD_OUT_TOL = 0.35
+#: At 4 kN the element's subsidence and tilt within these shares of the SPH's.
+#: Joint centre at the implant: the socket on the cage top, 10 mm above its bottom.
+JOINT_AT_IMPLANT_M = 0.010
+AT_PEAK_TOL = {"sandwich_locked": 0.25, "sandwich_free": 0.25, "sandwich_xy_held": 0.35}
+
+
+def _probes(family):
+    p = load_params(family)
+    res = p.provenance["resolution_per_edge"]
+    out = {s.name: P.load(family, res, s.name) for s in P.PROBES}
+    return p, {k: v for k, v in out.items() if v is not None}
+
+
+def test_both_families_shipped():
+    assert set(FAMILIES) <= set(shipped_materials())
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_shipped_calibration_reproduces_its_probes(family):
+    """Recomputed from the cached SPH histories (no SPH run): fitted probes within
+    FIT_TOL, the held-out one within HELD_OUT_TOL, and the file's residuals are these."""
+    params, results = _probes(family)
+    mpar = params.packed()
+    for name, res in results.items():
+        data = C.ProbeData.of(res)
+        if name.startswith("u_"):
+            v = C._uniform(params.values, name.split("_")[1])
+            r = C.rms(C.probe_residual(C.pack(v), data))
+        else:
+            r = C.rms(C.probe_residual(mpar, data))
+        fitted = next(s for s in params.provenance["runs"] if s["probe"] == name)["fitted"]
+        assert r < (FIT_TOL if fitted else HELD_OUT_TOL), name
+        key = name if fitted else f"held_out_{name}"
+        assert r == pytest.approx(params.residual[key], abs=2e-5)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_peak_subsidence_and_tilt_against_sph(family):
+    params, results = _probes(family)
+    cal = C.Calibration(family, 0, params.values, {}, {}, [], "")
+    rep = C.report(cal, results, forces_n=(4000.0 * 0.97,))
+    for row in rep["table"]:
+        tol = AT_PEAK_TOL[row["probe"]]
+        assert row["macro_subsidence_mm"] == pytest.approx(row["sph_subsidence_mm"], rel=tol)
+        if row["probe"] != "sandwich_locked":
+            assert row["macro_tilt_deg"] == pytest.approx(row["sph_tilt_deg"], rel=tol)
+
+
+def _fc_at_4kn(values):
+    r = push(C.pack(values), np.linspace(0.0, 4000.0, 41), (False,) * 6)
+    assert r.done == 41
+    return r.subsidence_m[-1], abs(r.pose[-1, 4])
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_smooth_in_every_parameter(family):
+    """+/-5 % on any parameter moves the FC-like (all free) subsidence and rotation at
+    4 kN by a few percent (under 15 %), and +2.5 % lands between 0 and +5 % (no jump)."""
+    v0 = load_params(family).values
+    w0, t0 = _fc_at_4kn(v0)
+    for key in BOUNDS:
+        if v0[key] == 0.0:
+            continue
+        out = {}
+        for f in (-0.05, 0.025, 0.05):
+            v = dict(v0)
+            v[key] = v0[key] * (1.0 + f)
+            if key == "lever_m":
+                v["lever_y_m"] = v0["lever_y_m"]
+            out[f] = _fc_at_4kn(v)
+        for i, base in enumerate((w0, t0)):
+            for f in (-0.05, 0.05):
+                assert abs(out[f][i] / base - 1.0) < 0.15, (key, f, i)
+            lo, hi = sorted((base, out[0.05][i]))
+            span = hi - lo
+            assert lo - 0.25 * span - 1e-6 * base <= out[0.025][i] <= hi + 0.25 * span + 1e-6 * base, key
+
+
+def test_fc_rotates_and_subsides_more_than_bsj_on_the_rig():
+    """The SOP on the default specimen (the macro-element): FC rotation several times
+    BSJ's, FC subsidence above it by 5 % or more (the SPH: 20 %); BSJ with the joint at the implant as well as on
+    the 12.7 cm pushrod, over joint friction 0.05-0.15."""
+    from protocols.sop import run_sop
+    fc = run_sop("fc")
+    assert fc["exit_status"] == "success"
+    for mu in (0.05, 0.15):
+        for height in (0.127, JOINT_AT_IMPLANT_M):
+            bsj = run_sop("bsj", rig_options={"joint_friction": mu, "pushrod_length_m": height})
+            assert bsj["exit_status"] == "success"
+            assert abs(fc["rotation_deg"]) > 4.0 * abs(bsj["rotation_deg"]), (mu, height)
+            assert fc["axial_subsidence_mm"] > 1.05 * bsj["axial_subsidence_mm"], (mu, height)
+
+
+# ---------------------------------------------------------------- calibrate command
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "protocols.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_calibrate_requires_from_sph(tmp_path):
+    r = _cli("calibrate", "--out", str(tmp_path / "r.toml"))
+    assert r.returncode == 2 and "--from-sph" in r.stderr
+    assert not (tmp_path / "r.toml").exists()
+
+
+@pytest.mark.parametrize("args, flag", [(["--resolution", "2"], "--resolution"),
+                                        (["--out", "/nonexistent/dir/r.toml"], "--out"),
+                                        (["--out", "r.txt"], "--out")])
+def test_calibrate_bad_flags(tmp_path, args, flag):
+    base = ["calibrate", "--from-sph", "--out", str(tmp_path / "r.toml")]
+    r = _cli(*base, *args, cwd=tmp_path)
+    assert r.returncode == 2 and flag in r.stderr and "allowed" in r.stderr
+
+
+def test_failed_probe_stops_calibration_naming_it(tmp_path, monkeypatch, capsys):
+    """A probe whose SPH run fails: exit 4, the probe named, nothing written."""
+    from protocols import cli
+
+    def failing(spec, material, resolution, samples=160, on_sample=None):
+        raise P.ProbeFailed(spec.name, "particles escaped the domain")
+
+    monkeypatch.setattr(P, "run_probe", failing)
+    out = tmp_path / "reduced.toml"
+    code = cli.main(["calibrate", "--from-sph", "--resolution", "5", "--cache", str(tmp_path),
+                     "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 4
+    assert "u_weak_locked" in err and "nothing written" in err
+    assert not out.exists() and not list(tmp_path.glob("*.toml*"))
+
+
+@pytest.mark.slow
+def test_calibrate_command_refits_the_shipped_schulze_set(tmp_path):
+    """From the cached probes (no SPH run): the command writes a file whose parameters
+    reproduce the shipped set's FC-like response at 4 kN within 2 %."""
+    out = tmp_path / "reduced.toml"
+    r = _cli("calibrate", "--from-sph", "--material", "CF-Schulze", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "sandwich_free" in r.stdout
+    mine = load_params("CF-Schulze", out)
+    w, t = _fc_at_4kn(mine.values)
+    w0, t0 = _fc_at_4kn(load_params("CF-Schulze").values)
+    assert w == pytest.approx(w0, rel=0.02) and t == pytest.approx(t0, rel=0.02)
