@@ -50,10 +50,12 @@ def test_uniform_push_reproduces_its_backbone(foam):
 
 
 def test_symmetric_specimen_never_tilts():
-    """Both halves of one foam, centred load, every DOF free: no tilt, no drift."""
+    """Both halves of one foam, centred load, every DOF free: no tilt, no drift (below
+    1e-9 m or rad: the driver's Newton stops at 1e-7 of the load, leaving round-off of
+    order 1e-11 in the free DOFs)."""
     r = push(pack(uniform(VALUES, "weak")), np.linspace(0.0, 4000.0, 41), FREE)
     assert r.done == 41
-    assert np.abs(r.pose[:, [0, 1, 3, 4, 5]]).max() < 1e-12
+    assert np.abs(r.pose[:, [0, 1, 3, 4, 5]]).max() < 1e-9
 
 
 def test_sandwich_tilts_into_weak_half_once_it_yields():
