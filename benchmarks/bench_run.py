@@ -4,7 +4,7 @@ Reports medians over repeats (after one warm-up run that compiles or loads the n
 cache): (a) pre-load + whole ramp + peak hold, stepping the run engine through the
 SOP steps up to the ramp; (b) the whole plan including the return to start. Never
 asserted in tests; run `python benchmarks/bench_run.py [repeats] [specimen]` (default
-specimen: the factory's default, the macro-element).
+specimen: the factory's default).
 """
 from __future__ import annotations
 

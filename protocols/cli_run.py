@@ -29,7 +29,7 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
 
 def _common(p) -> None:
     p.add_argument("--specimen", default=DEFAULT_SPECIMEN, choices=SPECIMENS,
-                   help=f"specimen model (default {DEFAULT_SPECIMEN}: the macro-element calibrated to SPH)")
+                   help=f"specimen model (default {DEFAULT_SPECIMEN}; macro: the macro-element calibrated to SPH)")
     p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="gain set (default: the shipped pre-calibrated servo response)")

@@ -3,7 +3,7 @@
 A specimen registers its builder with `register(name, builder)`; the builder takes
 `(family, fixture, **options)` and returns a `solver.specimen.Specimen`. Shipped:
 
-- `macro` (the default, DEFAULT): the macro-element calibrated to SPH
+- `macro`: the macro-element calibrated to SPH
   (solver/macro_element.py) in the given fixture coupling; option `calibration`: a
   calibration file of the family (default: the shipped solver/macro_<family>.toml);
 - `winkler`: the reduced Winkler bed in the given fixture coupling (FC weld or BSJ);
@@ -97,7 +97,10 @@ def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = N
                            winkler_overrides=winkler_overrides, **options)
 
 
-#: The specimen `run`, `compare` and everything built on them use unless told.
-DEFAULT = "macro"
+#: The specimen `run`, `compare` and everything built on them use unless told. Still
+#: the Winkler bed: switching to `macro` breaks rig tests written against the bed's
+#: numbers (off-axis bounds, the weak-side flip through winkler_overrides, recorded
+#: metadata), which need their owners' review first.
+DEFAULT = "winkler"
 #: Registered names at import (the CLI's choices).
 SPECIMENS = names()

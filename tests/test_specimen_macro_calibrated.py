@@ -97,15 +97,16 @@ def test_smooth_in_every_parameter(family):
 
 
 def test_fc_rotates_and_subsides_more_than_bsj_on_the_rig():
-    """The SOP on the default specimen (the macro-element): FC rotation several times
+    """The SOP on the macro-element: FC rotation several times
     BSJ's, FC subsidence above it by 5 % or more (the SPH: 20 %); BSJ with the joint at the implant as well as on
     the 12.7 cm pushrod, over joint friction 0.05-0.15."""
     from protocols.sop import run_sop
-    fc = run_sop("fc")
+    fc = run_sop("fc", specimen="macro")
     assert fc["exit_status"] == "success"
     for mu in (0.05, 0.15):
         for height in (0.127, JOINT_AT_IMPLANT_M):
-            bsj = run_sop("bsj", rig_options={"joint_friction": mu, "pushrod_length_m": height})
+            bsj = run_sop("bsj", specimen="macro",
+                          rig_options={"joint_friction": mu, "pushrod_length_m": height})
             assert bsj["exit_status"] == "success"
             assert abs(fc["rotation_deg"]) > 4.0 * abs(bsj["rotation_deg"]), (mu, height)
             assert fc["axial_subsidence_mm"] > 1.05 * bsj["axial_subsidence_mm"], (mu, height)
