@@ -37,7 +37,9 @@ def backbone_q(v, foam, kappa):
 @pytest.mark.parametrize("foam", ["weak", "strong"])
 def test_uniform_push_reproduces_its_backbone(foam):
     """Uniform foam, vertical push: w = P / K below Q0, then w = P / K + kappa with
-    Q(kappa) = P (the backbone inverted), to 1e-6 relative."""
+    Q(kappa) = P (the backbone inverted), to 0.1 um: the kernel's corrector pass runs
+    only above 1e-6 of the load off the surface (4 mN at 4 kN over the backbone's
+    slope, >= KP = 3e5 N/m, is 1.3e-8 m per step, carried to the next)."""
     v = uniform(VALUES, foam)
     forces = np.linspace(0.0, 4000.0, 81)
     r = push(pack(v), forces, FREE)
@@ -46,7 +48,7 @@ def test_uniform_push_reproduces_its_backbone(foam):
     for p, w in zip(forces[1:], r.subsidence_m[1:]):
         kap = 0.0 if p <= v[f"{foam}_q0_n"] else brentq(
             lambda k: backbone_q(v, foam, k) - p, 0.0, 0.1, xtol=1e-14)
-        assert w == pytest.approx(p / K + kap, rel=1e-6, abs=1e-10)
+        assert w == pytest.approx(p / K + kap, rel=0.0, abs=1e-7)
 
 
 def test_symmetric_specimen_never_tilts():
