@@ -13,6 +13,7 @@ import sys
 from protocols.outcomes import EXIT_CODES_HELP
 
 COMMAND_MODULES = (
+    "protocols.cli_calibrate",
     "protocols.cli_material",
     "protocols.cli_run",
     "protocols.console",

@@ -22,7 +22,7 @@ from protocols.outcomes import EXIT_CODES_HELP, exit_code
 from protocols.outputs import OutputError, check_file, check_folder, prepare, prepare_folder
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 from protocols import sph_run
-from solver.factory import SPECIMENS
+from solver.factory import DEFAULT as DEFAULT_SPECIMEN, SPECIMENS
 
 SETUPS = ("fc", "bsj")
 
@@ -67,8 +67,9 @@ def _lower(s: str) -> str:
 
 def add_run_options(p, *, compare: bool) -> None:
     """The options `run` and `compare` share (defaults and units in every help)."""
-    p.add_argument("--specimen", default="winkler", type=_lower, choices=SPECIMENS,
-                   help="specimen model (default: winkler, the reduced foam bed)")
+    p.add_argument("--specimen", default=DEFAULT_SPECIMEN, type=_lower, choices=SPECIMENS,
+                   help=f"specimen model (default: {DEFAULT_SPECIMEN}); macro: the "
+                        "macro-element calibrated to SPH; sph: the SPH foam sandwich")
     add_material_options(p)
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="gain set; axes it leaves out keep the shipped gains "

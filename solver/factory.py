@@ -5,6 +5,9 @@ builder)` (re-exported here); the builder takes `(family, fixture, **options)` a
 returns a `solver.specimen.Specimen`. This module imports every shipped specimen
 module so they are all registered. Shipped:
 
+- `macro`: the macro-element calibrated to SPH
+  (solver/macro_element.py) in the given fixture coupling; option `calibration`: a
+  calibration file of the family (default: the shipped solver/macro_<family>.toml);
 - `winkler`: the reduced Winkler bed in the given fixture coupling (FC weld or BSJ);
 - `linear`: a stiffness at the attachment point, always welded (the same K under
   either set-up), which is what controller analysis needs;
@@ -19,6 +22,8 @@ from solver.fixtures import FixtureCoupling
 from solver.linear import LinearFoam
 from solver.registry import make as _make
 from solver.registry import names, no_options, register
+from solver.errors import SpecimenError
+from solver.macro_element import build_foam as build_macro
 from solver.specimen import Specimen
 from solver.winkler import WinklerParams, build_foam, load_params
 import solver.sph.specimen  # noqa: F401  (registers "sph")
@@ -52,6 +57,19 @@ def _linear(family, fixture, materials=None, winkler_overrides=None, **options):
     return Specimen(LinearFoam(default_linear_stiffness(family)), FixtureCoupling("fc"))
 
 
+def _macro(family, fixture, materials=None, winkler_overrides=None, calibration=None,
+           **options):
+    no_options("macro", options)
+    if materials is not None:
+        raise SpecimenError("materials", materials, "not set: the macro-element is calibrated "
+                            "per foam family (vivo-bench calibrate --from-sph)")
+    if winkler_overrides is not None:
+        raise SpecimenError("winkler_overrides", winkler_overrides,
+                            "not set: they apply to the winkler specimen only")
+    return Specimen(build_macro(family, calibration), fixture or FixtureCoupling())
+
+
+register("macro", _macro)
 register("winkler", _winkler)
 register("linear", _linear)
 
@@ -63,6 +81,11 @@ def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = N
                  **options)
 
 
+#: The specimen `run`, `compare` and everything built on them use unless told. Still
+#: the Winkler bed: switching to `macro` breaks rig tests written against the bed's
+#: numbers (off-axis bounds, the weak-side flip through winkler_overrides, recorded
+#: metadata), which need their owners' review first.
+DEFAULT = "winkler"
 #: Registered names at import (the CLI's choices).
 SPECIMENS = names()
 __all__ = ["make", "register", "names", "winkler", "default_linear_stiffness", "SPECIMENS"]
