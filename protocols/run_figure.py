@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from protocols.run_engine import COLUMNS
+from protocols.run_plots import curves_from_rows
 
 _I = {name: i for i, name in enumerate(COLUMNS)}
 
@@ -42,11 +43,9 @@ def plot_run(col, summary: dict, path) -> Path:
         rec = _rows(col, roles)
         if not len(rec):
             continue
-        vl = rec[:, _I["load_Fz_n"]]
-        sub_mm = -(rec[:, _I["cage_SI"]] - ref[2]) * 1e3
-        rot_deg = np.degrees((rec[:, _I["cage_FE"]] - ref[4]) * weak_side)
-        axes[0].plot(vl, sub_mm, style, color="C0", label=label)
-        axes[1].plot(vl, rot_deg, style, color="C1", label=label)
+        c = curves_from_rows(rec, ref, weak_side)     # the report's curves, cage pose
+        axes[0].plot(c.force_n, c.axial_mm, style, color="C0", label=label)
+        axes[1].plot(c.force_n, c.rotation_deg, style, color="C1", label=label)
     axes[0].set(xlabel="vertical load VL (N)", ylabel="axial subsidence (mm)",
                 title="axial subsidence vs load")
     axes[1].set(xlabel="vertical load VL (N)",

@@ -175,15 +175,21 @@ def relay_plan(setup: str, axis: str, force_n: float, relay: GainSet, gains: Gai
     segment of `duration_s` (waveform s, i.e. rig s times the speed-up), the original gains back; then the SOP's
     return. Composed from the SOP plan (protocols/plans.py)."""
     from protocols.plans import PLANS
-    for msg in PLANS[setup](peak_n=force_n, **sop_kw):
-        yield msg
+    sop_gen = iter(PLANS[setup](peak_n=force_n, **sop_kw))
+    answer = None
+    while True:
+        try:
+            msg = sop_gen.send(answer)         # the SOP plan receives its answers
+        except StopIteration:
+            return
+        answer = yield msg
         if msg.command == "snapshot" and msg.kwargs["label"] == "peak":
-            yield ps.step("relay", "tune", f"relay feedback on {axis} for {duration_s:g} s")
-            yield ps.gains(relay)
-            yield ps.set_mode(axis, "force", setpoint)
-            yield ps.segment("relay", "relay", {axis: move(setpoint, setpoint, duration_s)})
-            yield ps.gains(gains)
-            yield ps.set_mode(axis, "force", setpoint)
+            yield from ps.step("relay", "tune", f"relay feedback on {axis} for {duration_s:g} s")
+            yield from ps.gains(relay)
+            yield from ps.set_mode(axis, "force", setpoint)
+            yield from ps.segment("relay", "relay", {axis: move(setpoint, setpoint, duration_s)})
+            yield from ps.gains(gains)
+            yield from ps.set_mode(axis, "force", setpoint)
 
 
 @dataclass(frozen=True)

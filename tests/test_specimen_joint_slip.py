@@ -5,11 +5,12 @@ import pytest
 
 from rig.commands import RigCommands
 from solver.fixtures import FixtureCoupling
-from solver.winkler import build
+from solver.factory import make
 
 
 def compressed_then_pushrod_tilted(mu, depth_m=1.2e-3, tilt_rad=0.01):
-    sp = build("CF-Issa", FixtureCoupling("bsj", pushrod_length_m=0.127, joint_friction=mu))
+    sp = make("winkler", "CF-Issa", FixtureCoupling("bsj", joint_height_m=0.127,
+                                                    joint_friction=mu))
     p = np.zeros(6)
     for z in np.linspace(0.0, -depth_m, 25)[1:]:
         p[2] = z
@@ -35,7 +36,9 @@ def test_a_slipping_joint_carries_exactly_mu_times_the_force_magnitude_times_r(m
 
 
 def test_astm_pushrod_option_mounts_a_38_cm_pushrod():
-    """ASTM F2267 asks for a pushrod of at least 38 cm; the study built 12.7 cm."""
-    assert RigCommands.create("bsj").describe()["specimen"]["pushrod_length_m"] == 0.127
+    """ASTM F2267 asks for a pushrod of at least 38 cm; the study built 12.7 cm; the
+    joint sits at the implant (10 mm, a socket on the cage top) unless told."""
+    assert RigCommands.create("bsj").describe()["specimen"]["joint_height_m"] == 0.010
     rig = RigCommands.create("bsj", astm_pushrod=True)
-    assert rig.describe()["specimen"]["pushrod_length_m"] == 0.38
+    spec = rig.describe()["specimen"]
+    assert spec["joint_height_m"] == 0.38 and spec["joint_position"] == "astm"
