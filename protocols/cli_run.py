@@ -44,6 +44,9 @@ ROWS = (("peak_force_n", "peak force (N)", "{:.1f}"),
         ("resolves", "SPH re-solves", "{}"),
         ("max_ke_ratio", "SPH max kinetic/internal energy", "{:.2g}"))
 
+#: Rows only an SPH specimen's summary has (solver/sph/specimen.py run_info).
+SPH_KEYS = ("particles", "sph_steps", "resolves", "max_ke_ratio")
+
 #: Python argument / plan field -> the CLI flag that sets it (error messages name the flag).
 FLAGS = {"peak_n": "--peak-n", "preload_n": "--preload-n", "cycle_hz": "--cycle-hz",
          "stop_mm": "--stop-mm", "sample_id": "--sample-id", "tick_s": "--tick-ms",
@@ -298,6 +301,8 @@ def table(summaries: dict[str, dict]) -> str:
              f"speedup {first['speedup']:g}, tick {first['tick_s'] * 1e3:g} ms",
              f"{'':42s}" + "".join(f"{n.upper():>14s}" for n in names)]
     for key, label, fmt in ROWS:
+        if key in SPH_KEYS and not any(key in s for s in summaries.values()):
+            continue                # the SPH rows only for SPH runs
         cells = []
         for n in names:
             v = _get(summaries[n], key)
