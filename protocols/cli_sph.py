@@ -31,7 +31,8 @@ def register(sub) -> None:
     p.add_argument("--material", default="SB-CF-187",
                    help="bone material: preset or FILE.toml[:NAME] (default: SB-CF-187)")
     p.add_argument("--marrow-fraction", type=float, default=0.0,
-                   help="share of the particles that are marrow, 0-1 (default: 0)")
+                   help="share of the particles that are marrow, in [0, 1) (default: 0; the study's "
+                        "bone shares 18 %% and 28 %% are 0.82 and 0.72)")
     p.add_argument("--seed", type=int, default=0, help="seed of the marrow draw (default: 0)")
     p.add_argument("--resolution", type=int, default=8,
                    help="particles per 10 mm edge of the 10 x 10 x 20 mm prism (default: 8)")
@@ -106,8 +107,20 @@ def _indent(args) -> int:
     from protocols.progress import Progress, format_duration
     from solver.sph import SimulationError, drivers, output
     from solver.sph.errors import SPHInputError
+    from solver.materials import resolve
+    from solver.materials.errors import MaterialError
+    # every input is checked here, under its flag's name, before anything is allocated
     if args.resolution < 1:
         raise SPHInputError("--resolution", args.resolution, "an integer >= 1")
+    if not (0.0 <= args.marrow_fraction < 1.0):     # also refuses NaN
+        raise SPHInputError("--marrow-fraction", args.marrow_fraction,
+                            "[0, 1) (the share of marrow particles; 1 would leave no bone)")
+    if args.seed < 0:
+        raise SPHInputError("--seed", args.seed, "an integer >= 0")
+    try:
+        resolve(args.material)
+    except MaterialError as exc:
+        raise MaterialError(exc.field, exc.value, exc.allowed, context="--material") from None
     out = check_file("--out", args.out, args.overwrite, suffixes=(".h5", ".hdf5")) if args.out else None
     plot = check_file("--plot", args.plot, args.overwrite, suffixes=(".png", ".pdf", ".svg")) \
         if args.plot else None

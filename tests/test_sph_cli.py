@@ -56,3 +56,30 @@ def test_indent_far_beyond_the_machine_asks_for_yes_before_it_starts(tmp_path):
     assert p.returncode == 2 and "--yes" in p.stderr and "2000000 particles" in p.stderr
     assert "h" in p.stderr.split("estimated at")[1]                # hours, not seconds
     assert not out.exists()                                   # nothing started
+
+
+@pytest.mark.parametrize("argv, flag, allowed", [
+    (["--marrow-fraction", "1.0"], "--marrow-fraction", "[0, 1)"),
+    (["--marrow-fraction", "-0.1"], "--marrow-fraction", "[0, 1)"),
+    (["--marrow-fraction", "nan"], "--marrow-fraction", "[0, 1)"),
+    (["--seed", "-3"], "--seed", ">= 0"),
+    (["--material", "SB-CF-999"], "--material", "SB-CF-187"),
+])
+def test_indent_bad_input_names_the_flag_before_anything_is_allocated(tmp_path, argv, flag,
+                                                                      allowed):
+    import subprocess
+    import sys
+    out = tmp_path / "run.h5"
+    p = subprocess.run([sys.executable, "-m", "protocols.cli", "indent", "flat", "--resolution",
+                        "3", "--out", str(out), *argv], capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    assert flag in p.stderr and allowed in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()                                   # nothing started
+
+
+def test_indent_seed_must_be_an_integer():
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "protocols.cli", "indent", "sharp", "--seed", "1.5"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--seed" in p.stderr and "invalid int value" in p.stderr

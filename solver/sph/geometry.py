@@ -111,11 +111,13 @@ def foam_sandwich(resolution: int, family: str = "CF-Issa", edge: float = 25.4e-
 def indentation_prism(resolution: int, material: str = "SB-CF-187", marrow_fraction: float = 0.0,
                       seed: int = 0, **kw) -> Model:
     """The chapter-3 trabecular prism, 10 x 10 x 20 mm (z tall), `resolution`
-    particles per 10 mm edge. With marrow_fraction F in (0, 1], a random share F of
+    particles per 10 mm edge. With marrow_fraction F in (0, 1), a random share F of
     the particles (seeded) is marrow and the rest bone, as the study's bone-marrow
-    model draws them (it reports the bone share: 18 % flat, 28 % sharp)."""
-    if not (0.0 <= float(marrow_fraction) <= 1.0):
-        raise SPHInputError("marrow_fraction", marrow_fraction, "[0, 1]")
+    model draws them (it reports the bone share: 18 % flat, 28 % sharp). F = 1 would
+    be a prism of marrow with no bone at all, not a bone specimen: it is refused."""
+    f = float(marrow_fraction)
+    if not (0.0 <= f < 1.0):    # also refuses NaN
+        raise SPHInputError("marrow_fraction", marrow_fraction, "[0, 1)")
     if isinstance(seed, bool) or int(seed) != seed or seed < 0:
         raise SPHInputError("seed", seed, "an integer >= 0")
     bone = resolve(material)
