@@ -10,10 +10,31 @@ pivot); the cage bottom centre b = c + (-L th_y, L th_x, -L + L (th_x^2 + th_y^2
 with th = rig rotation + phi, phi the cage's tilt relative to the pushrod (x, y).
 Cage moment balance about c:
 
-    M_foam(b) + (b - c) x F_foam + tau_joint(phi) = 0      (x and y components)
+    r(phi) = g(phi) + tau_joint(phi) = 0,   g = M_foam(b) + (b - c) x F_foam  (x, y)
 
-solved for phi by Newton (finite-difference 2x2 Jacobian, no commit while iterating).
 The rig then carries F_foam at c and the moment -tau_joint (plus the IE moment).
+
+The solve, per tick, is Newton on phi with the Jacobian split in two:
+- the joint's part d tau / d phi in closed form (stick: -k I; slip: the projection
+  -(cap k / |t|) (I - n n^T) across the torque direction n), so the friction law's
+  kinks are handled exactly;
+- the foam's part d g / d phi, which changes slowly along a load path, carried from
+  tick to tick in the state (S_J_JAC), secant-updated (Broyden) from the iterates and
+  refreshed by finite differences only when the carried one fails to converge within
+  a few steps (or before the first contact).
+The iteration starts from the last tilt plus its last change (S_J_STEP). Along a
+smooth path a tick then costs one or two foam evaluations (each trial is evaluated
+with commit on a copy of the state it is put back from, so the converged one is
+already committed), where a finite-difference Jacobian every iteration cost three
+per iteration and a commit.
+
+Converged when |r| <= max(_TOL_NM, _TOL_REL |F| L): the foams' own consistency
+solves close the load to about 1e-6 of its size (solver/macro_element.py,
+solver/winkler.py), which sets the moment precision any tilt can reach; at 4 kN and
+L = 10 mm that is 4e-5 N.m (1e-9 rad of tilt in stick). No root within _MAXIT
+iterations and a residual above max(_FAIL_NM, _FAIL_REL |F| L) is a failure: the
+kernel returns STATUS_FAILED, commits nothing, and leaves the residual and its limit
+in S_J_FAIL for the diagnosis (`joint_diagnosis`).
 """
 from __future__ import annotations
 
@@ -22,20 +43,26 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.codes import (P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE, S_J_PHI,
-                          S_J_SLIP, STATUS_FAILED, STATUS_OK)
+from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE, S_J_FAIL,
+                          S_J_JAC, S_J_JOK, S_J_PHI, S_J_SLIP, S_J_STEP, STATUS_FAILED,
+                          STATUS_OK)
 from solver.foams import foam_wrench
 
-_TOL_REL = 1e-9      # converged when |residual| < _TOL_REL * max(1, |F| L) N.m
+_TOL_REL = 1e-6      # converged when |residual| <= max(_TOL_NM, _TOL_REL |F| L) N.m
+_TOL_NM = 1e-6
 _FAIL_NM = 1e-3      # failed when |residual| > max(_FAIL_NM, _FAIL_REL |F| L) N.m
 _FAIL_REL = 1e-6
 _MAXIT = 30
+_REFRESH_AFTER = 3   # Newton steps on the carried foam Jacobian before it is re-measured
+_FD_STEP = 1e-8      # finite-difference tilt step (rad) for the foam Jacobian
+_MAX_STEP = 1e-3     # a Newton step is limited to 1 mrad: the friction law is piecewise
+_STILL = 1e-13       # a Newton step below this (rad) moves nothing the foam can resolve
 
 
 @njit(cache=True)
-def _cage_pose(pose, phi, L, cp):
-    thx = pose[3] + phi[0]
-    thy = pose[4] + phi[1]
+def _cage_pose(pose, phi0, phi1, L, cp):
+    thx = pose[3] + phi0
+    thy = pose[4] + phi1
     cp[0] = pose[0] - L * thy
     cp[1] = pose[1] + L * thx
     cp[2] = pose[2] + 0.5 * L * (thx * thx + thy * thy)
@@ -45,107 +72,198 @@ def _cage_pose(pose, phi, L, cp):
 
 
 @njit(cache=True)
-def _joint_torque(fpar, state, phi, fmag, tau):
-    """Regularised Coulomb torque on the cage (N.m); returns the slipped rotations."""
+def _joint_torque(fpar, state, phi0, phi1, fmag):
+    """Regularised Coulomb torque on the cage (N.m) and its closed-form Jacobian:
+    (tx, ty, j00, j01, j10, j11, slipped x, slipped y)."""
     cap = fpar[P_J_MU] * fmag * fpar[P_J_RADIUS]
     k = cap / fpar[P_J_STICK]
-    tx = -k * (phi[0] - state[S_J_SLIP])
-    ty = -k * (phi[1] - state[S_J_SLIP + 1])
+    tx = -k * (phi0 - state[S_J_SLIP])
+    ty = -k * (phi1 - state[S_J_SLIP + 1])
     mag = math.sqrt(tx * tx + ty * ty)
+    j00, j01, j10, j11 = -k, 0.0, 0.0, -k
     if mag > cap and mag > 0.0:
-        tx *= cap / mag
-        ty *= cap / mag
-    tau[0] = tx
-    tau[1] = ty
+        f = cap / mag
+        nx, ny = tx / mag, ty / mag
+        tx *= f
+        ty *= f
+        # d(cap t / |t|)/d phi = -(cap k / |t|) (I - n n^T)
+        j00 = -k * f * (1.0 - nx * nx)
+        j01 = k * f * nx * ny
+        j10 = j01
+        j11 = -k * f * (1.0 - ny * ny)
     if k > 0.0:
-        return phi[0] + tx / k, phi[1] + ty / k
-    return phi[0], phi[1]
+        return tx, ty, j00, j01, j10, j11, phi0 + tx / k, phi1 + ty / k
+    return tx, ty, j00, j01, j10, j11, phi0, phi1
 
 
 @njit(cache=True)
-def _residual(kind, fpar, state, pose, phi, commit, wf, cp, tau, r):
-    """Moment residual about the joint centre (r, N.m); returns (foam status, slipped
-    rotations); commits the foam and the cage pose when `commit`."""
+def _foam_moment(kind, fpar, state, pose, phi0, phi1, commit, wf, cp):
+    """Foam wrench for tilt phi; returns (status, g_x, g_y, |F|, r_z): the moment of
+    the foam's wrench about the joint centre (N.m), without the joint's torque.
+    Commits the foam and the cage pose when `commit`."""
     L = fpar[P_J_HEIGHT]
-    _cage_pose(pose, phi, L, cp)
+    _cage_pose(pose, phi0, phi1, L, cp)
     status = foam_wrench(kind, fpar, state, cp, commit, wf)
     if commit:
         for k in range(6):
             state[S_CAGE + k] = cp[k]
     fmag = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2)
-    sx, sy = _joint_torque(fpar, state, phi, fmag, tau)
     bx = cp[0] - pose[0]
     by = cp[1] - pose[1]
     bz = cp[2] - pose[2] - L
-    # (b - c) x F
-    r[0] = wf[3] + by * wf[2] - bz * wf[1] + tau[0]
-    r[1] = wf[4] + bz * wf[0] - bx * wf[2] + tau[1]
-    r[2] = wf[5] + bx * wf[1] - by * wf[0]
-    return status, sx, sy
+    # M_foam + (b - c) x F
+    gx = wf[3] + by * wf[2] - bz * wf[1]
+    gy = wf[4] + bz * wf[0] - bx * wf[2]
+    gz = wf[5] + bx * wf[1] - by * wf[0]
+    return status, gx, gy, fmag, gz
+
+
+@njit(cache=True)
+def _measure_jacobian(kind, fpar, state, pose, phi0, phi1, gx, gy, wf, cp):
+    """Forward-difference d g / d phi at phi (no commit) into state[S_J_JAC]."""
+    h = _FD_STEP
+    _, ax, ay, _, _ = _foam_moment(kind, fpar, state, pose, phi0 + h, phi1, False, wf, cp)
+    _, bx, by, _, _ = _foam_moment(kind, fpar, state, pose, phi0, phi1 + h, False, wf, cp)
+    state[S_J_JAC] = (ax - gx) / h
+    state[S_J_JAC + 1] = (bx - gx) / h
+    state[S_J_JAC + 2] = (ay - gy) / h
+    state[S_J_JAC + 3] = (by - gy) / h
+    state[S_J_JOK] = 1.0
 
 
 @njit(cache=True)
 def respond_bsj(kind, fpar, state, pose, wrench):
-    """Rig wrench at the ball centre for rig pose `pose`; commits the equilibrium."""
-    phi = np.array([state[S_J_PHI], state[S_J_PHI + 1]])
-    wf = np.zeros(6)
-    cp = np.zeros(6)
-    tau = np.zeros(2)
-    r = np.zeros(3)
-    r2 = np.zeros(3)
-    h = 1e-8
+    """Rig wrench at the ball centre for rig pose `pose`; commits the equilibrium
+    (nothing when it fails: STATUS_FAILED, residual in state[S_J_FAIL]).
+
+    Every trial is evaluated with commit, on a copy of the foam's state block taken
+    first and put back before the next trial: the trial that converges is then
+    already committed (one foam evaluation on a tick the predictor gets right)."""
+    wf = np.empty(6)
+    cp = np.empty(6)
+    so = int(fpar[P_FOAM_STATE])
+    bak = state.copy()
     L = fpar[P_J_HEIGHT]
+    last0 = state[S_J_PHI]
+    last1 = state[S_J_PHI + 1]
+    p0 = last0 + state[S_J_STEP]
+    p1 = last1 + state[S_J_STEP + 1]
     ok = False
-    best = np.array([phi[0], phi[1]])
-    best_r = math.inf
-    for _ in range(_MAXIT):
-        _residual(kind, fpar, state, pose, phi, False, wf, cp, tau, r)
-        scale = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2) * L
-        if max(abs(r[0]), abs(r[1])) < best_r:
-            best_r = max(abs(r[0]), abs(r[1]))
-            best[0] = phi[0]
-            best[1] = phi[1]
-        if wf[2] <= 0.0 or (abs(r[0]) < _TOL_REL * max(1.0, scale)
-                            and abs(r[1]) < _TOL_REL * max(1.0, scale)):
+    committed = False
+    best0, best1, best_r = p0, p1, math.inf
+    prev0, prev1, pgx, pgy = 0.0, 0.0, 0.0, 0.0
+    since = 0            # Newton steps on the carried foam Jacobian this tick
+    fmag = 0.0
+    status = STATUS_OK
+    gz = 0.0
+    aim0, aim1 = 0.0, 0.0    # Newton correction left at the accepted trial (rad)
+    for it in range(_MAXIT):
+        status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
+        if status == STATUS_FAILED:
+            state[so:] = bak[so:]
+            state[S_CAGE:S_CAGE + 6] = bak[S_CAGE:S_CAGE + 6]
+            return STATUS_FAILED          # the foam's own failure (its diagnosis)
+        if wf[2] <= 0.0:
             # out of contact nothing acts on the cage: its tilt stays where it was
+            state[S_J_JOK] = 0.0
             ok = True
+            committed = p0 == last0 and p1 == last1
+            p0, p1 = last0, last1
             break
-        J = np.zeros((2, 2))
-        for j in range(2):
-            phi[j] += h
-            _residual(kind, fpar, state, pose, phi, False, wf, cp, tau, r2)
-            phi[j] -= h
-            J[0, j] = (r2[0] - r[0]) / h
-            J[1, j] = (r2[1] - r[1]) / h
-        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        tx, ty, j00, j01, j10, j11, _, _ = _joint_torque(fpar, state, p0, p1, fmag)
+        r0 = gx + tx
+        r1 = gy + ty
+        res = max(abs(r0), abs(r1))
+        if res < best_r:
+            best0, best1, best_r = p0, p1, res
+        if res <= max(_TOL_NM, _TOL_REL * fmag * L):
+            ok = True
+            committed = True
+            if state[S_J_JOK] > 0.5:
+                # the predictor aims at the root, not at this tick's tolerance-wide
+                # miss: a miss extrapolated tick after tick would drift the tilt
+                a00 = state[S_J_JAC] + j00
+                a01 = state[S_J_JAC + 1] + j01
+                a10 = state[S_J_JAC + 2] + j10
+                a11 = state[S_J_JAC + 3] + j11
+                det = a00 * a11 - a01 * a10
+                if det != 0.0 and math.isfinite(det):
+                    aim0 = (a11 * r0 - a01 * r1) / det
+                    aim1 = (-a10 * r0 + a00 * r1) / det
+            break
+        state[so:] = bak[so:]                # not this trial: the foam as it was
+        if it > 0:
+            # Broyden: the carried foam Jacobian through the last secant
+            s0 = p0 - prev0
+            s1 = p1 - prev1
+            ss = s0 * s0 + s1 * s1
+            if ss > 0.0:
+                e0 = gx - pgx - (state[S_J_JAC] * s0 + state[S_J_JAC + 1] * s1)
+                e1 = gy - pgy - (state[S_J_JAC + 2] * s0 + state[S_J_JAC + 3] * s1)
+                state[S_J_JAC] += e0 * s0 / ss
+                state[S_J_JAC + 1] += e0 * s1 / ss
+                state[S_J_JAC + 2] += e1 * s0 / ss
+                state[S_J_JAC + 3] += e1 * s1 / ss
+        if state[S_J_JOK] < 0.5 or since == _REFRESH_AFTER:
+            _measure_jacobian(kind, fpar, state, pose, p0, p1, gx, gy, wf, cp)
+            since = 0
+        a00 = state[S_J_JAC] + j00
+        a01 = state[S_J_JAC + 1] + j01
+        a10 = state[S_J_JAC + 2] + j10
+        a11 = state[S_J_JAC + 3] + j11
+        det = a00 * a11 - a01 * a10
         if det == 0.0 or not math.isfinite(det):
-            break
-        d0 = (J[1, 1] * r[0] - J[0, 1] * r[1]) / det
-        d1 = (-J[1, 0] * r[0] + J[0, 0] * r[1]) / det
-        # limit a Newton step to 1 mrad: the friction law is only piecewise smooth
+            if since == 0:
+                break
+            state[S_J_JOK] = 0.0          # a degenerate carried estimate: re-measure
+            continue
+        d0 = (a11 * r0 - a01 * r1) / det
+        d1 = (-a10 * r0 + a00 * r1) / det
         step = max(abs(d0), abs(d1))
-        if step > 1e-3:
-            d0 *= 1e-3 / step
-            d1 *= 1e-3 / step
-        phi[0] -= d0
-        phi[1] -= d1
+        if step < _STILL:
+            # the iterate no longer moves: the residual is the foam's own precision
+            ok = res <= max(_FAIL_NM, _FAIL_REL * fmag * L)
+            break
+        if step > _MAX_STEP:
+            d0 *= _MAX_STEP / step
+            d1 *= _MAX_STEP / step
+        prev0, prev1, pgx, pgy = p0, p1, gx, gy
+        p0 -= d0
+        p1 -= d1
+        since += 1
     if not ok:
         # Newton wandered on the kinks of the friction laws: keep the best iterate
-        phi[0] = best[0]
-        phi[1] = best[1]
-    status, sx, sy = _residual(kind, fpar, state, pose, phi, True, wf, cp, tau, r)
+        p0, p1 = best0, best1
+        limit = max(_FAIL_NM, _FAIL_REL * fmag * L)
+        if best_r > limit:
+            state[S_J_FAIL] = best_r
+            state[S_J_FAIL + 1] = limit
+            state[S_J_JOK] = 0.0
+            state[S_CAGE:S_CAGE + 6] = bak[S_CAGE:S_CAGE + 6]
+            return STATUS_FAILED
+    if not committed:
+        state[so:] = bak[so:]
+        status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
+    tx, ty, _, _, _, _, sx, sy = _joint_torque(fpar, state, p0, p1, fmag)
     state[S_J_SLIP] = sx
     state[S_J_SLIP + 1] = sy
-    state[S_J_PHI] = phi[0]
-    state[S_J_PHI + 1] = phi[1]
+    state[S_J_STEP] = p0 - aim0 - last0
+    state[S_J_STEP + 1] = p1 - aim1 - last1
+    state[S_J_PHI] = p0
+    state[S_J_PHI + 1] = p1
     wrench[0] = wf[0]
     wrench[1] = wf[1]
     wrench[2] = wf[2]
-    wrench[3] = -tau[0]
-    wrench[4] = -tau[1]
-    wrench[5] = r[2]
-    scale = math.sqrt(wf[0] ** 2 + wf[1] ** 2 + wf[2] ** 2) * L
-    limit = max(_FAIL_NM, _FAIL_REL * scale)
-    if not ok and (abs(r[0]) > limit or abs(r[1]) > limit):
-        return STATUS_FAILED
+    wrench[3] = -tx
+    wrench[4] = -ty
+    wrench[5] = gz
     return status
+
+
+def joint_diagnosis(state: np.ndarray) -> str:
+    """Why the joint solve failed ('' if it never did), from state[S_J_FAIL]."""
+    res, limit = float(state[S_J_FAIL]), float(state[S_J_FAIL + 1])
+    if res <= 0.0:
+        return ""
+    return (f"BSJ joint: no cage tilt balances the moment about the ball centre within "
+            f"{_MAXIT} Newton steps (residual {res:.3g} N.m > {limit:.3g} N.m)")

@@ -82,7 +82,13 @@ NP_HEAD = 7
 S_CAGE = 0            # committed cage pose, bottom-face centre (6: m, rad)
 S_J_PHI = 6           # BSJ: cage tilt relative to the pushrod about x, y (2: rad)
 S_J_SLIP = 8          # BSJ: slipped part of that tilt (2: rad)
-NS_HEAD = 10
+S_J_STEP = 10         # BSJ: last tick's change of that tilt (2: rad), the predictor
+S_J_JAC = 12          # BSJ: d(foam moment about the joint)/d(tilt) (4, row-major: N.m/rad),
+                      # carried from tick to tick (solver/ball_joint.py)
+S_J_JOK = 16          # BSJ: 1 while S_J_JAC holds an estimate, 0 before the first contact
+S_J_FAIL = 17         # BSJ: moment residual left when the joint solve failed (2: N.m, and
+                      # the limit it exceeded, N.m); 0 while it never failed
+NS_HEAD = 19
 
 # ---------------------------------------------------------------- foam blocks
 # Linear foam block (offsets from its par block; state block empty).

@@ -173,8 +173,10 @@ class Specimen:
 
     @property
     def diagnosis(self) -> str:
-        """Why the specimen failed (STATUS_FAILED), when its foam can say."""
-        return getattr(self.foam, "diagnosis", "")
+        """Why the specimen failed (STATUS_FAILED): its foam's account, else the BSJ
+        joint solve's (solver/ball_joint.py)."""
+        from solver.ball_joint import joint_diagnosis
+        return getattr(self.foam, "diagnosis", "") or joint_diagnosis(self.arrays)
 
     def describe(self) -> dict:
         """Parameters for run metadata (plain JSON-able values)."""

@@ -39,3 +39,47 @@ def test_tilt_needs_the_cage_bottom_to_slide():
     cage = sp.state().cage_pose
     assert cage[0] == pytest.approx(-0.127 * phi, rel=1e-9)
     assert np.sign(w[0]) == np.sign(phi) and abs(w[0]) > 0.0
+
+
+@pytest.mark.parametrize("name", ["winkler", "macro"])
+@pytest.mark.parametrize("mu", [0.05, 0.15])
+def test_carried_jacobian_and_predictor_land_on_the_fresh_newton_root(name, mu):
+    """The per-tick solve starts from the last tilt plus its last change and uses the
+    foam Jacobian carried from earlier ticks; started cold instead (no predictor, the
+    Jacobian re-measured by finite differences) it must reach the same root. Both
+    are converged to the stated moment tolerance (1e-6 |F| L); in stick the joint's
+    stiffness mu |F| r / 1e-4 rad makes that 1e-9 rad of tilt, and the foam's
+    tilt stiffness (~200 N.m/rad) bounds a slipping joint's root to 2e-7 rad."""
+    from solver.codes import S_J_JOK, S_J_STEP
+    from solver.factory import make
+    sp = make(name, "CF-Issa", FixtureCoupling("bsj", joint_height_m=0.010, joint_friction=mu))
+    p = np.zeros(6)
+    for z in np.linspace(0.0, -1.5e-3, 400)[1:]:
+        p[2] = z
+        sp.respond(p)
+    p[2] -= 4e-6
+    cold = sp.arrays.copy()
+    cold[S_J_STEP:S_J_STEP + 2] = 0.0
+    cold[S_J_JOK] = 0.0
+    sp.respond(p)
+    warm_phi = sp.arrays[S_PHI:S_PHI + 2].copy()
+    sp.arrays[:] = cold
+    sp.respond(p)
+    assert np.abs(sp.arrays[S_PHI:S_PHI + 2] - warm_phi).max() < 2e-7
+    assert abs(warm_phi[1]) > 1e-5 or mu > 0.1     # a tilt is there to find
+
+
+def test_an_unbalanceable_tick_fails_with_a_diagnosis_and_keeps_the_last_state():
+    """A pushrod tilted 0.1 rad within one tick, frictionless joint: the bedded cage
+    would have to swing back 0.1 rad relative to the pushrod, 100 of the solve's 1 mrad
+    steps and more than its 30: the kernel says so and commits nothing."""
+    from solver.errors import SpecimenError
+    sp, _ = loaded_bsj(0.0)
+    before = sp.arrays.copy()
+    p = sp._pose.copy()
+    p[4] = 0.1
+    with pytest.raises(SpecimenError, match="BSJ joint: no cage tilt balances"):
+        sp.respond(p)
+    from solver.codes import NS_HEAD, S_CAGE
+    assert np.array_equal(sp.arrays[NS_HEAD:], before[NS_HEAD:])
+    assert np.array_equal(sp.arrays[S_CAGE:S_CAGE + 6], before[S_CAGE:S_CAGE + 6])
