@@ -166,8 +166,9 @@ def check_run_args(args, setups) -> RunRequest:
     if choice.materials is not None:
         if args.specimen != "winkler":
             raise ConfigError("--weak-material/--strong-material/--material FILE", choice.label,
-                              "--specimen winkler (the linear stand-in has the shipped "
-                              "family's stiffness, no foam halves)")
+                              "--specimen winkler (the bed built from the materials' own "
+                              "properties; the macro-element is calibrated to SPH per shipped "
+                              "family, the linear stand-in has no foam halves)")
         rig_options["materials"] = choice.materials
     joint = [(f, v) for f, v in (("--astm-pushrod", args.astm_pushrod or None),
                                  ("--joint-position", args.joint_position),

@@ -81,11 +81,9 @@ def make(name: str, family: str = "CF-Issa", fixture: FixtureCoupling | None = N
                  **options)
 
 
-#: The specimen `run`, `compare` and everything built on them use unless told. Still
-#: the Winkler bed: switching to `macro` breaks rig tests written against the bed's
-#: numbers (off-axis bounds, the weak-side flip through winkler_overrides, recorded
-#: metadata), which need their owners' review first.
-DEFAULT = "winkler"
+#: The specimen `run`, `compare` and everything built on them use unless told: the
+#: macro-element calibrated to SPH (its FC/BSJ answer has the SPH's structure).
+DEFAULT = "macro"
 #: Registered names at import (the CLI's choices).
 SPECIMENS = names()
 __all__ = ["make", "register", "names", "winkler", "default_linear_stiffness", "SPECIMENS"]

@@ -104,7 +104,12 @@ def test_a_material_toml_drives_either_foam_half(tmp_path):
     toml = tmp_path / "my-foam.toml"
     toml.write_text(foam_to_toml(soft))
     out = tmp_path / "fc.h5"
-    p = vb("run", "fc", *FAST, "--weak-material", toml, "--out", out, "--json")
+    # the default specimen (macro-element) is calibrated per family: a material file
+    # needs the bed built from material properties, and the error says so
+    p = vb("run", "fc", *FAST, "--weak-material", toml)
+    assert p.returncode == 2 and "--specimen winkler" in p.stderr
+    p = vb("run", "fc", *FAST, "--specimen", "winkler", "--weak-material", toml, "--out", out,
+           "--json")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
     assert s["material"] == "my-foam/CF-Issa-30"

@@ -120,7 +120,10 @@ def soft_pair():
 
 def test_vl_hard_stop_ends_a_run_on_a_very_soft_foam(tmp_path):
     out = tmp_path / "soft.h5"
-    s = run_sop("fc", speedup=10.0, out=out, rig_options={"materials": soft_pair()})
+    # a user's own material pair runs on the Winkler bed (built from the materials;
+    # the macro-element needs an SPH calibration per family)
+    s = run_sop("fc", specimen="winkler", speedup=10.0, out=out,
+                rig_options={"materials": soft_pair()})
     assert s["exit_status"] == "stopped"
     assert [e["name"] for e in s["events"]] == ["VL hard stop +/-9 mm"]
     assert s["peak_force_n"] < 2000.0                  # stopped long before 4 kN

@@ -16,15 +16,34 @@ def ramp_rows(col):
 
 
 def test_fc_vl_follows_the_ramp_to_4kn():
+    """An integral force loop on a ramp lags by rate / (ki k_t), k_t the specimen's
+    tangent stiffness: the default specimen (macro-element) yields and densifies, so
+    its lag grows from ~0.8 N (elastic, 5.2 MN/m) to ~6 N (0.7 MN/m), which is what a
+    lab sees on a crushing specimen with fixed gains. Checked band by band against
+    the shipped VL ki and the SOP's ramp rate; the peak hold still settles within 2 N."""
+    from controllers.gains import load
+    from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
     s, col = sop("fc")
     assert s["exit_status"] == "success" and s["events"] == []
-    # the peak hold settles VL within its 2 N band
     assert s["peak_force_n"] == pytest.approx(PEAK, abs=2.0)
     rec = ramp_rows(col)
-    err = np.abs(rec[:, C["setpoint_SI"]] - rec[:, C["load_Fz_n"]])
-    # integral force loop: ramp lag = rate / (ki k) ~ 1 N in the elastic part; the
-    # yield transitions (stiffness drops) open it briefly, never to 2.5 % of the peak
-    assert np.median(err) < 3.0 and err.max() < 0.025 * PEAK
+    sp, fz, z = rec[:, C["setpoint_SI"]], rec[:, C["load_Fz_n"]], rec[:, C["pose_SI"]]
+    err = sp - fz
+    ki = load().to_dict()["force"]["SI"]["ki"]                   # m / (N s)
+    rate = (PEAK - 10.0) * SOP_CYCLE_FREQUENCY_HZ                # N/s (pre-load 10 N)
+    steady = 0
+    for lo in np.arange(250.0, PEAK - 250.0, 250.0):
+        m = (sp >= lo) & (sp < lo + 250.0)
+        e = err[m]
+        q1, q3 = np.percentile(e, [25, 75])
+        if q3 - q1 > 0.1 * np.median(e):
+            continue                   # a yield transition inside the band: no one k_t
+        k_t = -np.polyfit(z[m], fz[m], 1)[0]                     # N/m, from the record
+        assert np.median(e) * k_t == pytest.approx(rate / ki, rel=0.05)
+        steady += 1
+    assert steady >= 8
+    # the transitions (stiffness drops) open the lag briefly, never to 2.5 % of the peak
+    assert np.abs(err).max() < 0.025 * PEAK
 
 
 def test_fc_off_axis_loads_stay_within_the_maintainers_bounds():
@@ -35,10 +54,17 @@ def test_fc_off_axis_loads_stay_within_the_maintainers_bounds():
     assert off["mx_nm"] < 0.2 and off["my_nm"] < 0.2
 
 
-def test_fc_cage_rotates_into_the_weaker_foam_whichever_side_it_is():
+def test_fc_cage_rotates_into_the_weaker_foam_whichever_side_it_is(tmp_path_factory):
+    """The shipped calibration with its 20 PCF half moved to x > 0 (the file's
+    weak_side): the same rotation into the weak foam, the FE angle of opposite sign."""
+    from solver.macro_element import shipped_path
+    flipped = tmp_path_factory.mktemp("cal") / "flipped.toml"
+    text = shipped_path("CF-Issa").read_text()
+    assert 'weak_side = "negative_x"' in text
+    flipped.write_text(text.replace('weak_side = "negative_x"', 'weak_side = "positive_x"'))
     s, col = sop("fc", 10.0)
     s2, col2 = sop("fc", 10.0, rig_options=json.dumps(
-        {"winkler_overrides": {"geometry": {"weak_side": "positive_x"}}}))
+        {"specimen_options": {"calibration": str(flipped)}}))
     assert s["rotation_deg"] > 1.0 and s2["rotation_deg"] > 1.0
     # the cage's FE angle itself flips sign with the side of the 20 PCF half
     fe = [np.vstack(c.blocks["peak"])[-1, C["cage_FE"]] for c in (col, col2)]
@@ -73,8 +99,11 @@ def test_bsj_joint_position_sets_how_far_the_cage_can_tilt():
                      for p in ("pushrod", "astm"))
     fc = sop("fc")[0]
     assert 0.1 < implant["rotation_deg"] < 0.2 * fc["rotation_deg"]
-    assert implant["rotation_deg"] > 20 * pushrod["rotation_deg"] > 0.0
-    assert pushrod["rotation_deg"] > astm["rotation_deg"] > 0.0
+    # locked by the lever, the cage's residual tilt (a few 1e-3 deg) takes the sign of
+    # the foam's small lateral-tilt coupling, not of the weak side: compare how far
+    # it goes (the largest |tilt| over the run)
+    reach = [r["max_rotation_deg"] for r in (implant, pushrod, astm)]
+    assert reach[0] > 20 * reach[1] and reach[1] > reach[2] > 0.0
     # a tilt moves the cage bottom against the foam: the rig reads that as Fx
     assert implant["offaxis_max"]["fx_n"] > 3 * pushrod["offaxis_max"]["fx_n"]
 

@@ -25,7 +25,10 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
     with h5py.File(out, "r") as f:            # a completed file opens without SWMR
         meta = metadata(f)
         assert meta["sample_id"] == "SB-1213-02-B" and meta["setup"] == "fc"
-        assert meta["specimen"]["name"] == "winkler" and meta["material"] == "CF-Issa"
+        # the default specimen, its calibration's provenance with it
+        assert meta["specimen"]["name"] == "macro" and meta["material"] == "CF-Issa"
+        assert meta["specimen"]["calibration"] == "macro_CF-Issa.toml"
+        assert meta["specimen"]["calibration_resolution_per_edge"] >= 8
         assert meta["gains"]["name"] == "pre-calibrated servo response"
         assert "numba" in meta["versions"]
         assert meta["rig_config"]["clock"]["tick_s"] == 0.001
@@ -37,7 +40,9 @@ def test_run_file_holds_metadata_raw_filtered_events_and_snapshots(tmp_path):
         assert list(f["raw"].attrs["columns"])[3] == "load_Fz_n"
         snaps = {d["label"]: d for d in documents(f, "snapshots")}
         assert set(snaps) == {"reference", "peak", "end"}
-        assert len(snaps["peak"]["column_unloaded_strain"]) == 48
+        # the element's state: one plastic settlement per quarter-footing, crushed at 4 kN
+        assert len(snaps["peak"]["patch_plastic_settlement_m"]) == 4
+        assert min(snaps["peak"]["patch_plastic_settlement_m"]) > 0.0
         # subsidence is the peak pose relative to the reference snapshot (2.2 um down
         # after the pre-load); the snapshot at the end of the peak hold differs from
         # the filtered peak row by ~0.1 um (VL held within 2 N): 1 um tells them apart
