@@ -1,12 +1,13 @@
-"""BSJ on the reduced (Winkler) specimen over joint friction and joint-centre height.
+"""BSJ on a reduced specimen over joint friction and joint-centre height.
 
 For each (mu_j, joint position) the full BSJ SOP runs in the rig (shipped gains,
 speed-up 10) and the same load path is solved directly on the specimen with the
 other five rig axes held exactly at zero (an infinitely stiff rig): the difference
 is the effect of the rig's finite lateral/rotational compliance in displacement
-control. Writes benchmarks/results/bsj_joint_sweep.csv (units in the header).
+control. Writes benchmarks/results/bsj_joint_sweep_<specimen>.csv (units in the
+header); the specimen is the factory's default (the macro-element) unless named.
 
-    .venv/bin/python benchmarks/bsj_joint_sweep.py
+    .venv/bin/python benchmarks/bsj_joint_sweep.py [specimen]
 """
 from __future__ import annotations
 
@@ -20,18 +21,18 @@ from protocols.sop import run_sop
 from rig.config import load_config
 from rig.fixtures import coupling
 from solver.errors import SpecimenError
-from solver.factory import make
+from solver.factory import DEFAULT, make
 
 FRICTIONS = (0.05, 0.08, 0.10, 0.15)
 POSITIONS = (("implant", None), ("given", 0.020), ("given", 0.050), ("pushrod", None),
              ("astm", None))
-OUT = Path(__file__).parent / "results" / "bsj_joint_sweep.csv"
+RESULTS = Path(__file__).parent / "results"
 
 
-def direct(fx, peak_n: float = 4000.0, preload_n: float = 10.0, steps: int = 200):
+def direct(fx, specimen: str = DEFAULT, peak_n: float = 4000.0, preload_n: float = 10.0, steps: int = 200):
     """Cage descent (mm) and rotation (deg, + into the weak foam) at the peak, with the
     rig pose held except z, which is solved for each force (bisection on the path)."""
-    sp = make("winkler", "CF-Issa", fx)
+    sp = make(specimen, "CF-Issa", fx)
     pose = np.zeros(6)
     out = {}
     z = 0.0
@@ -59,8 +60,9 @@ def direct(fx, peak_n: float = 4000.0, preload_n: float = 10.0, steps: int = 200
     return out
 
 
-def main() -> int:
+def main(specimen: str = DEFAULT) -> int:
     cfg = load_config()
+    out = RESULTS / f"bsj_joint_sweep_{specimen}.csv"
     rows = []
     for mu in FRICTIONS:
         for pos, h in POSITIONS:
@@ -69,10 +71,10 @@ def main() -> int:
                 opts["joint_height_m"] = h
             else:
                 opts["joint_position"] = pos
-            s = run_sop("bsj", speedup=10.0, rig_options=opts)
+            s = run_sop("bsj", specimen=specimen, speedup=10.0, rig_options=opts)
             fx = coupling("bsj", cfg, joint_friction=mu,
                           joint_position=None if pos == "given" else pos, joint_height_m=h)
-            d = direct(fx)
+            d = direct(fx, specimen)
             rows.append({"joint_friction": mu, "joint_position": fx.joint_position,
                          "joint_height_mm": fx.joint_height_m * 1e3,
                          "rig_subsidence_mm": s["axial_subsidence_mm"],
@@ -82,15 +84,16 @@ def main() -> int:
                          "stiff_subsidence_mm": d["subsidence_mm"],
                          "stiff_rotation_deg": d["rotation_deg"]})
             print(rows[-1], file=sys.stderr, flush=True)
-    with OUT.open("w", newline="") as fh:
-        fh.write("# made by: .venv/bin/python benchmarks/bsj_joint_sweep.py (Winkler, CF-Issa, "
-                 "BSJ SOP at speed-up 10; stiff_* = same load path, rig axes held exactly)\n")
+    with out.open("w", newline="") as fh:
+        fh.write(f"# made by: .venv/bin/python benchmarks/bsj_joint_sweep.py {specimen} (CF-Issa, "
+                 "BSJ SOP at speed-up 10; stiff_* = same load path, rig axes held exactly; "
+                 "mm, deg, N, N.m)\n")
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    print(OUT)
+    print(out)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(*sys.argv[1:2]))

@@ -65,8 +65,13 @@ def _calibrate(args) -> int:
         return _bad("--cached-only", True, "not with --rerun")
     results = {}
     todo = []
+    from solver.errors import SpecimenError
     for spec in cp.PROBES:
-        hit = None if args.rerun else cp.load(args.material, args.resolution, spec.name, cache)
+        try:
+            hit = None if args.rerun else cp.load(args.material, args.resolution, spec.name, cache)
+        except SpecimenError as err:
+            return _bad("--cache", str(cache), f"a cache whose probe files are usable ({err}); "
+                        "or --rerun")
         if hit is None and args.cached_only:
             if spec.name in calibration.REQUIRED:
                 return _bad("--cached-only", True, f"a cache holding probe {spec.name} for "

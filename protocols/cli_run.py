@@ -74,6 +74,9 @@ def add_run_options(p, *, compare: bool) -> None:
                    help=f"specimen model (default: {DEFAULT_SPECIMEN}); macro: the "
                         "macro-element calibrated to SPH; sph: the SPH foam sandwich")
     add_material_options(p)
+    p.add_argument("--calibration", default=None, metavar="FILE.toml",
+                   help="macro only: a calibration file made by `vivo-bench calibrate "
+                        "--from-sph` (default: the shipped one of the --material family)")
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="gain set; axes it leaves out keep the shipped gains "
                         "(default: the shipped pre-calibrated servo response)")
@@ -185,6 +188,16 @@ def check_run_args(args, setups) -> RunRequest:
         joint_friction=args.joint_friction,
         joint_height_m=None if args.joint_height_mm is None else args.joint_height_mm * 1e-3,
         specimen_options=sph_run.specimen_options(args))
+    if args.calibration is not None:
+        if args.specimen != "macro":
+            raise ConfigError("--calibration", args.calibration, "only with --specimen macro")
+        from solver.errors import SpecimenError
+        from solver.macro_element import load_params
+        try:
+            load_params(choice.family, args.calibration)
+        except SpecimenError as exc:
+            raise ConfigError("--calibration", args.calibration, str(exc)) from None
+        rig_options["specimen_options"]["calibration"] = args.calibration
     if args.coordinates == "grood_suntay":
         if setups == ("bsj",):
             raise ConfigError("--coordinates", "grood_suntay", "cartesian for bsj (the BSJ SOP "

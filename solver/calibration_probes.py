@@ -145,11 +145,49 @@ def save(result: ProbeResult, directory: Path | None = None) -> Path:
     return path
 
 
+#: History arrays of a cached probe and the width of one row (1 for a scalar series).
+_SERIES = {"time_s": 1, "force_n": 1, "pose": 6, "wrench": 6}
+
+
 def load(material: str, resolution: int, name: str, directory: Path | None = None) -> ProbeResult | None:
+    """The cached probe `name` of `material` at `resolution` per edge, or None if there
+    is none. A cache file that cannot be that probe's result (not JSON, fields
+    missing, another material, resolution or probe, a non-finite or ragged history)
+    is a SpecimenError naming the file, the field, the value and what is allowed."""
+    from solver.errors import SpecimenError
     path = probe_path(material, resolution, name, directory)
     if not path.exists():
         return None
-    return ProbeResult.from_json(json.loads(path.read_text()))
+    where = f"cached SPH probe {path}"
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise SpecimenError("file", path.name, f"a probe result written by this command ({err})",
+                            where) from None
+    if not isinstance(d, dict):
+        raise SpecimenError("file", type(d).__name__, "a JSON object (a probe result)", where)
+    fields = [f for f in ProbeResult.__dataclass_fields__]
+    missing = [f for f in fields if f not in d]
+    if missing:
+        raise SpecimenError(missing[0], "missing", "present (a probe result written by this "
+                            "command; delete the file or pass --rerun)", where)
+    for field, want in (("material", material), ("resolution", resolution), ("name", name)):
+        if d[field] != want:
+            raise SpecimenError(field, d[field], f"{want!r} (the file's name says so)", where)
+    n = None
+    for key, width in _SERIES.items():
+        a = np.asarray(d[key], dtype=float) if isinstance(d[key], list) else None
+        shape_ok = a is not None and a.ndim == (1 if width == 1 else 2) and (
+            width == 1 or a.shape[1] == width)
+        if not shape_ok or (n is not None and len(a) != n) or len(a) < 2:
+            raise SpecimenError(key, "ragged or empty" if a is not None else d[key],
+                                f"a list of at least 2 {'numbers' if width == 1 else f'{width}-rows'}"
+                                " as long as time_s", where)
+        if not np.all(np.isfinite(a)):
+            raise SpecimenError(key, "non-finite entries", "finite numbers (a probe whose "
+                                "SPH run failed is never cached: rerun it)", where)
+        n = len(a)
+    return ProbeResult.from_json(d)
 
 
 def spec(name: str) -> ProbeSpec:

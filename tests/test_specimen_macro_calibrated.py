@@ -164,3 +164,69 @@ def test_calibrate_command_refits_the_shipped_schulze_set(tmp_path):
     w, t = _fc_at_4kn(mine.values)
     w0, t0 = _fc_at_4kn(load_params("CF-Schulze").values)
     assert w == pytest.approx(w0, rel=0.02) and t == pytest.approx(t0, rel=0.02)
+
+
+def _cached(tmp_path, edit):
+    """A copy of a shipped probe cache file under tmp_path, edited by `edit(dict)`."""
+    import json
+    src = P.probe_path("CF-Issa", 8, "sandwich_free")
+    d = json.loads(src.read_text())
+    edit(d)
+    dst = P.probe_path("CF-Issa", 8, "sandwich_free", tmp_path)
+    dst.write_text(json.dumps(d))
+    return dst
+
+
+@pytest.mark.parametrize("edit, field", [
+    (lambda d: d.update(material="CF-Schulze"), "material"),
+    (lambda d: d.update(resolution=12), "resolution"),
+    (lambda d: d.pop("wrench"), "wrench"),
+    (lambda d: d["pose"][3].__setitem__(2, float("nan")), "pose"),
+    (lambda d: d["force_n"].pop(), "force_n"),
+])
+def test_an_unusable_cached_probe_is_named_not_fitted(tmp_path, edit, field):
+    """A cache file that cannot be the probe's result (another material or resolution
+    than its name says, a field missing, a non-finite or ragged history) is refused
+    with the field named, before any fit."""
+    from solver.errors import SpecimenError
+    _cached(tmp_path, edit)
+    with pytest.raises(SpecimenError) as exc:
+        P.load("CF-Issa", 8, "sandwich_free", tmp_path)
+    assert exc.value.field == field and "cached SPH probe" in str(exc.value)
+
+
+def test_calibrate_refuses_a_corrupt_cache_and_writes_nothing(tmp_path):
+    bad = P.probe_path("CF-Issa", 8, "sandwich_locked", tmp_path)
+    bad.write_text("{ not json")
+    out = tmp_path / "reduced.toml"
+    r = _cli("calibrate", "--from-sph", "--cached-only", "--cache", str(tmp_path),
+             "--out", str(out), "--quiet")
+    assert r.returncode == 2 and "--cache" in r.stderr and bad.name in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path):
+    """`calibrate --out FILE` is used by `run --calibration FILE`: another family's file,
+    a newer format or a missing parameter is exit 2 naming --calibration; the flag with
+    another specimen is an error; a good file is recorded in the run's metadata."""
+    from solver.macro_element import shipped_path
+    text = shipped_path("CF-Issa").read_text()
+    cases = {"other.toml": text.replace('material = "CF-Issa"', 'material = "CF-Schulze"'),
+             "newer.toml": text.replace("format = 1", "format = 2"),
+             "missing.toml": "\n".join(l for l in text.splitlines()
+                                       if not l.startswith("lever_m"))}
+    for name, body in cases.items():
+        (tmp_path / name).write_text(body)
+        r = _cli("run", "fc", "--calibration", str(tmp_path / name), "--speedup", "100")
+        assert r.returncode == 2 and "--calibration" in r.stderr, (name, r.stderr)
+        assert "Traceback" not in r.stderr
+    r = _cli("run", "fc", "--specimen", "winkler", "--calibration", str(tmp_path / "newer.toml"))
+    assert r.returncode == 2 and "only with --specimen macro" in r.stderr
+    good = tmp_path / "mine.toml"
+    good.write_text(text)
+    out = tmp_path / "fc.h5"
+    r = _cli("run", "fc", "--calibration", str(good), "--speedup", "100", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    from protocols.recording import metadata, open_run
+    with open_run(out) as f:
+        assert metadata(f)["specimen"]["calibration"] == str(good)
