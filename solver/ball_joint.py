@@ -43,9 +43,9 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE, S_J_FAIL,
-                          S_J_JAC, S_J_JOK, S_J_PHI, S_J_SLIP, S_J_STEP, STATUS_FAILED,
-                          STATUS_OK)
+from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE,
+                          S_J_FAIL, S_J_JAC, S_J_JOK, S_J_PHI, S_J_SLIP, S_J_STEP,
+                          STATUS_FAILED, STATUS_OK)
 from solver.foams import foam_wrench
 
 _TOL_REL = 1e-6      # converged when |residual| <= max(_TOL_NM, _TOL_REL |F| L) N.m

@@ -162,8 +162,8 @@ def load(material: str, resolution: int, name: str, directory: Path | None = Non
     try:
         d = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise SpecimenError("file", path.name, f"a probe result written by this command ({err})",
-                            where) from None
+        raise SpecimenError("file", path.name,
+                            f"a probe result written by this command ({err})", where) from None
     if not isinstance(d, dict):
         raise SpecimenError("file", type(d).__name__, "a JSON object (a probe result)", where)
     fields = [f for f in ProbeResult.__dataclass_fields__]
@@ -180,9 +180,9 @@ def load(material: str, resolution: int, name: str, directory: Path | None = Non
         shape_ok = a is not None and a.ndim == (1 if width == 1 else 2) and (
             width == 1 or a.shape[1] == width)
         if not shape_ok or (n is not None and len(a) != n) or len(a) < 2:
+            rows = "numbers" if width == 1 else f"{width}-rows"
             raise SpecimenError(key, "ragged or empty" if a is not None else d[key],
-                                f"a list of at least 2 {'numbers' if width == 1 else f'{width}-rows'}"
-                                " as long as time_s", where)
+                                f"a list of at least 2 {rows} as long as time_s", where)
         if not np.all(np.isfinite(a)):
             raise SpecimenError(key, "non-finite entries", "finite numbers (a probe whose "
                                 "SPH run failed is never cached: rerun it)", where)

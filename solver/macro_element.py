@@ -90,39 +90,43 @@ def elastic_stiffness(mpar, m):
 
 
 @njit(cache=True)
-def _solve_active(A, r, active, n, M, out):
-    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting); inactive x = 0.
-    M: (n, n + 1) scratch."""
+def _solve_active(state):
+    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting) into the W_DK entries;
+    inactive x = 0. A, r and the active flags are the W_A, W_R and W_ACT entries of
+    `state`, the elimination works in its W_M entries (no views: one array, offsets)."""
+    n = NPATCH
+    w = n + 1
     for i in range(n):
+        ai = state[W_ACT + i] > 0.5
         for j in range(n):
-            if active[i] > 0.5 and active[j] > 0.5:
-                M[i, j] = A[i, j]
+            if ai and state[W_ACT + j] > 0.5:
+                state[W_M + i * w + j] = state[W_A + i * n + j]
             elif i == j:
-                M[i, j] = 1.0
+                state[W_M + i * w + j] = 1.0
             else:
-                M[i, j] = 0.0
-        M[i, n] = r[i] if active[i] > 0.5 else 0.0
+                state[W_M + i * w + j] = 0.0
+        state[W_M + i * w + n] = state[W_R + i] if ai else 0.0
     for c in range(n):
-        p = M[c, c]
+        p = state[W_M + c * w + c]
         for i in range(c + 1, n):
-            f = M[i, c] / p
+            f = state[W_M + i * w + c] / p
             if f != 0.0:
                 for j in range(c, n + 1):
-                    M[i, j] -= f * M[c, j]
+                    state[W_M + i * w + j] -= f * state[W_M + c * w + j]
     for i in range(n - 1, -1, -1):
-        s = M[i, n]
+        s = state[W_M + i * w + n]
         for j in range(i + 1, n):
-            s -= M[i, j] * out[j]
-        out[i] = s / M[i, i]
+            s -= state[W_M + i * w + j] * state[W_DK + j]
+        state[W_DK + i] = s / state[W_M + i * w + i]
 
 
 @njit(cache=True)
-def _plastic_tilts(cy, cx, kap, n):
+def _plastic_tilts(state):
     syp = 0.0
     sxp = 0.0
-    for j in range(n):
-        syp += cy[j] * kap[j]
-        sxp += cx[j] * kap[j]
+    for j in range(NPATCH):
+        syp += state[W_CY + j] * state[W_KAP + j]
+        sxp += state[W_CX + j] * state[W_KAP + j]
     return syp, sxp
 
 
@@ -155,79 +159,71 @@ def macro_wrench(mpar, state, cp, commit, w):
     dd = mpar[P_DEPTH]
     kh = mpar[P_KH]
     g = kc + kh * dd * dd
-    d = state[W_D:W_D + n]
-    k = state[W_K:W_K + n]
-    cy = state[W_CY:W_CY + n]
-    cx = state[W_CX:W_CX + n]
-    kap = state[W_KAP:W_KAP + n]
-    V = state[W_V:W_V + n]
-    r = state[W_R:W_R + n]
-    dq = state[W_DQ:W_DQ + n]
-    dk = state[W_DK:W_DK + n]
-    active = state[W_ACT:W_ACT + n]
-    A = state[W_A:W_A + n * n].reshape((n, n))
-    M = state[W_M:W_M + n * (n + 1)].reshape((n, n + 1))
     # four patches at (+/-e, +/-e_y): sum x^2 = 4 e^2, sum y^2 = 4 e_y^2
     for j in range(n):
         x = _SX[j] * side * e
         y = _SY[j] * ey
-        d[j] = wc + x * sy - y * sx
-        k[j] = 0.25 * elastic_stiffness(mpar, _FOAM[j])
-        cy[j] = x / (4.0 * e * e)
-        cx[j] = -y / (4.0 * ey * ey)
-        kap[j] = state[S_KAPPA + j]
-        dk[j] = 0.0
+        state[W_D + j] = wc + x * sy - y * sx
+        state[W_K + j] = 0.25 * elastic_stiffness(mpar, _FOAM[j])
+        state[W_CY + j] = x / (4.0 * e * e)
+        state[W_CX + j] = -y / (4.0 * ey * ey)
+        state[W_KAP + j] = state[S_KAPPA + j]
+        state[W_DK + j] = 0.0
     slx = state[S_SLIP]
     sly = state[S_SLIP + 1]
     for it in range(2):
-        syp, sxp = _plastic_tilts(cy, cx, kap, n)
+        syp, sxp = _plastic_tilts(state)
         hx = kh * (cp[0] - slx - dd * syp)
         hy = kh * (cp[1] - sly + dd * sxp)
         worst = 0.0
         for j in range(n):
-            el = d[j] - kap[j]
-            V[j] = k[j] * el if el > 0.0 else 0.0
-            xj = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
-            q, dq[j] = backbone(mpar, _FOAM[j], kap[j])
-            r[j] = xj - 0.25 * q
-            dq[j] *= 0.25
-            on = r[j] > _TOL * max(q, 1.0) and V[j] > 0.0
-            active[j] = 1.0 if on else 0.0
+            el = state[W_D + j] - state[W_KAP + j]
+            state[W_V + j] = state[W_K + j] * el if el > 0.0 else 0.0
+            xj = (state[W_V + j] - state[W_CY + j] * (kc * syp - dd * hx)
+                  - state[W_CX + j] * (kc * sxp + dd * hy))
+            q, dqj = backbone(mpar, _FOAM[j], state[W_KAP + j])
+            state[W_DQ + j] = dqj
+            state[W_R + j] = xj - 0.25 * q
+            state[W_DQ + j] *= 0.25
+            on = state[W_R + j] > _TOL * max(q, 1.0) and state[W_V + j] > 0.0
+            state[W_ACT + j] = 1.0 if on else 0.0
             if on:
-                worst = max(worst, r[j] / max(q, 1.0))
+                worst = max(worst, state[W_R + j] / max(q, 1.0))
         # the corrector pass only when the linearised hardening left more than a
         # millionth of the load off the surface (the next tick starts from it anyway)
         if worst == 0.0 or (it > 0 and worst < _CORRECT):
             break
         for a in range(n):
             for b in range(n):
-                A[a, b] = g * (cy[a] * cy[b] + cx[a] * cx[b])
-            A[a, a] += dq[a] + (k[a] if d[a] - kap[a] > 0.0 else 0.0)
+                state[W_A + a * n + b] = g * (state[W_CY + a] * state[W_CY + b]
+                                              + state[W_CX + a] * state[W_CX + b])
+            elastic = state[W_D + a] - state[W_KAP + a] > 0.0
+            state[W_A + a * n + a] += state[W_DQ + a] + (state[W_K + a] if elastic else 0.0)
         for _ in range(_PASSES):
-            _solve_active(A, r, active, n, M, dk)
+            _solve_active(state)
             changed = False
             for j in range(n):
-                if active[j] > 0.5 and dk[j] < 0.0:
-                    active[j] = 0.0
+                if state[W_ACT + j] > 0.5 and state[W_DK + j] < 0.0:
+                    state[W_ACT + j] = 0.0
                     changed = True
             if changed:
                 continue
             # an inactive patch pushed past its surface by the others' flow joins
             for j in range(n):
-                if active[j] < 0.5 and V[j] > 0.0:
-                    res = r[j]
+                if state[W_ACT + j] < 0.5 and state[W_V + j] > 0.0:
+                    res = state[W_R + j]
                     for b in range(n):
-                        res -= A[j, b] * dk[b]
-                    if res > _TOL * max(1.0, abs(r[j])):
-                        active[j] = 1.0
+                        res -= state[W_A + j * n + b] * state[W_DK + b]
+                    if res > _TOL * max(1.0, abs(state[W_R + j])):
+                        state[W_ACT + j] = 1.0
                         changed = True
             if not changed:
                 break
         for j in range(n):
-            if active[j] > 0.5 and dk[j] > 0.0:
-                kap[j] += dk[j]
+            if state[W_ACT + j] > 0.5 and state[W_DK + j] > 0.0:
+                state[W_KAP + j] += state[W_DK + j]
     # final loads on the committed plastic state
-    syp, sxp = _plastic_tilts(cy, cx, kap, n)
+    syp, sxp = _plastic_tilts(state)
     hx = kh * (cp[0] - slx - dd * syp)
     hy = kh * (cp[1] - sly + dd * sxp)
     vt = 0.0
@@ -235,13 +231,14 @@ def macro_wrench(mpar, state, cp, commit, w):
     qsx = 0.0
     diss = 0.0
     for j in range(n):
-        el = d[j] - kap[j]
-        V[j] = k[j] * el if el > 0.0 else 0.0
-        vt += V[j]
-        qsy += V[j] * _SX[j] * side * e
-        qsx -= V[j] * _SY[j] * ey
-        xj = V[j] - cy[j] * (kc * syp - dd * hx) - cx[j] * (kc * sxp + dd * hy)
-        diss += max(xj, 0.0) * (kap[j] - state[S_KAPPA + j])
+        el = state[W_D + j] - state[W_KAP + j]
+        state[W_V + j] = state[W_K + j] * el if el > 0.0 else 0.0
+        vt += state[W_V + j]
+        qsy += state[W_V + j] * _SX[j] * side * e
+        qsx -= state[W_V + j] * _SY[j] * ey
+        xj = (state[W_V + j] - state[W_CY + j] * (kc * syp - dd * hx)
+              - state[W_CX + j] * (kc * sxp + dd * hy))
+        diss += max(xj, 0.0) * (state[W_KAP + j] - state[S_KAPPA + j])
     # lateral: Coulomb cap mu V on the elastic trial, the excess slips
     cap = mpar[P_MU] * vt
     hm = math.sqrt(hx * hx + hy * hy)
@@ -277,7 +274,7 @@ def macro_wrench(mpar, state, cp, commit, w):
             return 2
     if commit:
         for j in range(n):
-            state[S_KAPPA + j] = kap[j]
+            state[S_KAPPA + j] = state[W_KAP + j]
         state[S_SLIP] = slx
         state[S_SLIP + 1] = sly
         state[S_TSLIP] = tsl
