@@ -230,3 +230,20 @@ def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path):
     from protocols.recording import metadata, open_run
     with open_run(out) as f:
         assert metadata(f)["specimen"]["calibration"] == str(good)
+
+
+def test_shipped_issa_set_against_a_finer_sph_run():
+    """Held out by resolution: the shipped CF-Issa set (fitted at 8 per edge) against
+    the all-free sandwich push at 12 per edge (1728 particles, cached): within the
+    held-out tolerance overall, and at 4 kN within the stated shares of the finer
+    SPH's subsidence and tilt (SPH 2.64 mm / 11.1 deg, element 3.10 / 11.0)."""
+    r12 = P.load("CF-Issa", 12, "sandwich_free")
+    assert r12 is not None and r12.particles == 12 ** 3
+    params = load_params("CF-Issa")
+    data = C.ProbeData.of(r12)
+    assert C.rms(C.probe_residual(params.packed(), data)) < HELD_OUT_TOL
+    cal = C.Calibration("CF-Issa", 12, params.values, {}, {}, [], "")
+    peak = [r for r in C.report(cal, {"sandwich_free": r12})["table"] if r["force_kn"] == 4.0][0]
+    tol = AT_PEAK_TOL["sandwich_free"]
+    assert peak["macro_subsidence_mm"] == pytest.approx(peak["sph_subsidence_mm"], rel=tol)
+    assert peak["macro_tilt_deg"] == pytest.approx(peak["sph_tilt_deg"], rel=tol)
