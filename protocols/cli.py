@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "protocols.cli_tune",
     "protocols.cli_sweep",
     "protocols.cli_can",
+    "protocols.cli_study",
 )
 
 

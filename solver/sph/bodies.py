@@ -160,17 +160,23 @@ class RigidBody:
         return f, m
 
 
-def cage(position, size=(16e-3, 12e-3, 10e-3), window=(0.0, 0.0), **kw) -> RigidBody:
+def cage(position, size=(16e-3, 12e-3, 10e-3), window=(0.0, 0.0), edge_radius: float = 0.0,
+         **kw) -> RigidBody:
     """Interbody cage: box footprint size[0] x size[1], height size[2] (m), optional
-    through graft window (m, full sizes; 0 = none). Origin: centre of the bottom face."""
+    through graft window (m, full sizes; 0 = none), edges and corners rounded to
+    `edge_radius` (m; 0 = sharp). Origin: centre of the bottom face."""
     bx, by, bz = (0.5 * s for s in size)
     wx, wy = (0.5 * s for s in window)
     if any(not s > 0.0 for s in size) or wx >= bx or wy >= by or wx < 0 or wy < 0:
         raise SPHInputError("cage.size/window", (size, window),
                             "positive sizes, window inside the footprint")
+    if not 0.0 <= edge_radius < min(bx - wx, by - wy, bz):
+        raise SPHInputError("cage.edge_radius", edge_radius,
+                            f"[0, {min(bx - wx, by - wy, bz):g}) m (below the half wall)")
     bound = float(np.sqrt(bx * bx + by * by + (2 * bz) ** 2))
     return RigidBody(name=kw.pop("name", "cage"), shape=BOX,
-                     par=np.array([bx, by, bz, wx, wy, 0, 0, bound]), position=position, **kw)
+                     par=np.array([bx, by, bz, wx, wy, edge_radius, 0, bound]),
+                     position=position, **kw)
 
 
 #: Indenter length (m): longer than the prism is tall plus the deepest indentation,

@@ -34,6 +34,8 @@ from .integrator import Simulation
 SPEED_FRACTION = 0.002
 #: Particle damping, fraction of critical for the lowest (fixed-free column) mode.
 DAMPING_RATIO = 0.2
+#: Default cage force ramp duration, in P-wave transits of the specimen height.
+RAMP_TRANSITS = 300.0
 #: Hold duration over ramp duration at each increment.
 HOLD_FRACTION = 0.25
 #: Depth below which the kinetic/internal ratio is not yet meaningful (fraction of a step).
@@ -197,7 +199,8 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                     damping_ratio: float = DAMPING_RATIO, samples: int = 100,
                     on_sample: Callable | None = None,
                     locked=(True, True, False, False, False, False),
-                    uniform: str | None = None, load_path=((0.0, 0.0), (1.0, 1.0))) -> RunResult:
+                    uniform: str | None = None, load_path=((0.0, 0.0), (1.0, 1.0)),
+                    model: Model | None = None, cage_edge_radius: float = 0.0) -> RunResult:
     """Vertical force ramp (N, compressive) on a cage free to rotate on the foam sandwich.
 
     The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
@@ -210,7 +213,11 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
     uniform: see `foam_sandwich`. load_path: (time / ramp_time, force / max_force)
     points, linear between, increasing times from (0, 0): the default is one ramp; an
     unload-reload loop reads e.g. ((0, 0), (0.5, 0.5), (0.7, 0.1), (1.6, 1)), the run
-    lasting ramp_time times the last time."""
+    lasting ramp_time times the last time.
+    model: a prebuilt specimen (its own materials, layout and wall friction; `friction`
+    then applies to the cage only) in place of family, resolution, edge, weak_side and
+    uniform: the sensitivity study (protocols/study*.py) varies the foam this way.
+    cage_edge_radius (m): the cage's edges rounded (0: sharp)."""
     max_force = check_positive("max_force", max_force, "N")
     path = np.asarray(load_path, dtype=float)
     if (path.ndim != 2 or path.shape[1] != 2 or path.shape[0] < 2 or np.any(path[0] != 0.0)
@@ -218,15 +225,21 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
             or np.any(np.abs(path[:, 1]) > 1.0)):
         raise SPHInputError("load_path", load_path,
                             "(time, force) fractions from (0, 0), times increasing, |force| <= 1")
-    model = foam_sandwich(resolution, family, edge, weak_side, uniform=uniform, friction=friction)
+    if model is None:
+        model = foam_sandwich(resolution, family, edge, weak_side, uniform=uniform,
+                              friction=friction)
+    else:
+        edge = float(model.hi[2] - model.lo[2])
     c = effective_wave_speed(model)
-    ramp_time = 300.0 * edge / c if ramp_time is None else check_positive("ramp_time", ramp_time, "s")
+    ramp_time = RAMP_TRANSITS * edge / c if ramp_time is None else check_positive(
+        "ramp_time", ramp_time, "s")
     duration = ramp_time * float(path[-1, 0])
     size = (16e-3, 12e-3, 10e-3)
     mass = 4430.0 * size[0] * size[1] * size[2]
     a, b, hgt = size
     inertia = mass / 12.0 * np.diag([b * b + 4 * hgt * hgt, a * a + 4 * hgt * hgt, a * a + b * b])
-    body = cage((0.0, 0.0, 0.0), size=size, window=window, friction=friction, motion="free",
+    body = cage((0.0, 0.0, 0.0), size=size, window=window, edge_radius=cage_edge_radius,
+                friction=friction, motion="free",
                 mass=mass, inertia=inertia, locked=tuple(bool(k) for k in locked),
                 load=lambda t: (np.array([0.0, 0.0, -max_force * float(
                     np.interp(t / ramp_time, path[:, 0], path[:, 1]))]), np.zeros(3)))

@@ -3,7 +3,8 @@
 Body frame: origin at the centre of the body's bottom face (the cage's reference
 point, the indenter's tip), z along the body axis (up). Shapes:
 - BOX (cage): footprint 2 bx x 2 by, height 2 bz, optional through-window in z of
-  half sizes wx, wy (0: none). par = (bx, by, bz, wx, wy, 0, 0, bound).
+  half sizes wx, wy (0: none), outer edges rounded to radius r (0: sharp; the box of
+  half sizes b - r grown by r, exact). par = (bx, by, bz, wx, wy, r, 0, bound).
 - CYLINDER (flat punch): radius a, length len from z = 0 up. par = (a, len, ...).
 - CONE_CYLINDER (sharp punch): cone with its tip at z = 0, radius a reached at
   z = hc, then the cylinder up to len. par = (a, len, hc, ...).
@@ -101,7 +102,9 @@ def cone_sdf(px, py, pz, a, hc):
 def shape_sdf(kind, par, px, py, pz):
     """Distance (m, negative inside) and outward normal of shape `kind` at body-frame p."""
     if kind == BOX:
-        d, nx, ny, nz = box_sdf(px, py, pz - par[2], par[0], par[1], par[2])
+        r = par[5]
+        d, nx, ny, nz = box_sdf(px, py, pz - par[2], par[0] - r, par[1] - r, par[2] - r)
+        d -= r
         if par[3] > 0.0 and par[4] > 0.0:
             dh, hx, hy = rect_sdf(px, py, par[3], par[4])
             if -dh > d:

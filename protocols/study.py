@@ -1,0 +1,439 @@
+"""The sensitivity study of the SPH cage ramp: which foam and set-up inputs decide the
+cage's subsidence and tilt.
+
+A study is a list of points (sets of factor values, protocols/study_factors.py):
+- one-at-a-time (OAT): the baseline (the shipped defaults), then each factor at the
+  low and the high end of its range (a level factor at each of its other levels), the
+  others at the baseline;
+- Morris screening (SALib's trajectories on a 4-level grid; Morris 1991, Campolongo
+  et al. 2007): `trajectories` x (factors + 1) points over the factors' ranges at
+  once, giving each factor's mean absolute elementary effect mu* (its overall
+  influence) and sigma (how much that depends on the others: interaction or
+  non-linearity).
+
+Each point is the solver's cage force ramp (solver.sph.drivers.cage_force_ramp) with
+every cage degree of freedom free (held PEAK_HOLD at its peak), and, where `locked`
+asks for it, the same ramp with the
+cage's rotations and lateral translations held (the free/locked subsidence ratio).
+Runs go through protocols/executor.py (local worker processes or a dask cluster), as
+the gain sweeps do; each result is handed to `on_row` as it arrives, so an interrupted
+study keeps what finished.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .study_factors import FACTORS, StudyError, build_model, case_input, resolve_values
+from .study_metrics import RampMetrics, ramp_metrics
+
+#: Particles per cube edge the study accepts: below 4 the cage's 12 mm side spans
+#: fewer than 2 particles; above 32 one point takes hours on a small machine.
+RESOLUTION_RANGE = (4, 32)
+DESIGNS = ("oat", "morris", "both")
+#: Which points also run rotation-locked (the free/locked ratio): every point, the
+#: baseline only, or none.
+LOCKED_CHOICES = ("all", "base", "none")
+MORRIS_LEVELS = 4
+TRAJECTORY_RANGE = (2, 50)
+MAX_FORCE_RANGE_N = (500.0, 6000.0)
+FREE = (False,) * 6
+#: Rotation-locked cage, lateral translations held: the BSJ-like constraint.
+LOCKED = (True, True, False, True, True, True)
+#: Samples of each ramp's history (the 4 kN ramp is read every 20 N).
+SAMPLES = 200
+#: The force is held at its peak for this share of the ramp time, so that the
+#: figures at the peak are settled ones: the foam's contact force lags the applied
+#: load by a few percent at the end of the ramp (2.6 % at 4 per edge) and closes most
+#: of that gap within the hold (30 P-wave transits).
+PEAK_HOLD = 0.1
+LOAD_PATH = ((0.0, 0.0), (1.0, 1.0), (1.0 + PEAK_HOLD, 1.0))
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    family: str = "CF-Issa"
+    resolution: int = 8
+    max_force_n: float = 4000.0
+    design: str = "oat"
+    factors: tuple = tuple(FACTORS)
+    trajectories: int = 4
+    seed: int = 0
+    locked: str = "all"       # rotation-locked twin run: all | base | none
+    base: dict = field(default_factory=dict)      # --set overrides of the baseline
+    ranges: dict = field(default_factory=dict)    # --range overrides: name -> (lo, hi)
+
+    def check(self) -> "StudySpec":
+        lo, hi = RESOLUTION_RANGE
+        r = self.resolution
+        if isinstance(r, bool) or not isinstance(r, int) or not lo <= r <= hi:
+            raise StudyError("--resolution", r, f"an integer in [{lo}, {hi}] particles per edge")
+        if self.design not in DESIGNS:
+            raise StudyError("--design", self.design, " | ".join(DESIGNS))
+        flo, fhi = MAX_FORCE_RANGE_N
+        if not (math.isfinite(self.max_force_n) and flo <= self.max_force_n <= fhi):
+            raise StudyError("--max-force-kn", self.max_force_n / 1e3,
+                             f"{flo / 1e3:g} to {fhi / 1e3:g} kN")
+        for name in self.factors:
+            if name not in FACTORS:
+                raise StudyError("--factors", name, "one of " + ", ".join(FACTORS))
+        if not self.factors:
+            raise StudyError("--factors", "", "at least one of " + ", ".join(FACTORS))
+        if len(set(self.factors)) != len(self.factors):
+            raise StudyError("--factors", ",".join(self.factors), "each factor once")
+        if self.locked not in LOCKED_CHOICES:
+            raise StudyError("--locked", self.locked, " | ".join(LOCKED_CHOICES))
+        tlo, thi = TRAJECTORY_RANGE
+        t = self.trajectories
+        if self.design != "oat" and (isinstance(t, bool) or not isinstance(t, int)
+                                     or not tlo <= t <= thi):
+            raise StudyError("--trajectories", t, f"an integer in [{tlo}, {thi}]")
+        if self.design != "oat" and len(self.factors) < 2:
+            raise StudyError("--factors", ",".join(self.factors),
+                             "at least two factors for a Morris design")
+        for name in self.base:
+            if name not in FACTORS:
+                raise StudyError("--set", name, "a factor: " + ", ".join(FACTORS))
+        self.baseline()               # --set values, checked
+        for name, (lo, hi) in self.ranges.items():
+            f = FACTORS.get(name)
+            if f is None or f.kind == "level":
+                raise StudyError("--range", name, "a continuous factor: " + ", ".join(
+                    n for n, g in FACTORS.items() if g.kind != "level"))
+            a, b = f.check(lo, "--range"), f.check(hi, "--range")
+            if not a < b:
+                raise StudyError("--range", f"{name}={lo}:{hi}", "LO < HI")
+        for name in self.base:
+            if name in self.factors:
+                raise StudyError("--set", name, "a factor not studied (it is in --factors)")
+        # every point's input is built now, so a bad combination fails before any run
+        for p in self.points():
+            case_input(self.family, p.values)
+        return self
+
+    # ---------------------------------------------------------------- design
+    def baseline(self) -> dict:
+        return resolve_values(self.family, self.base)
+
+    def factor(self, name: str):
+        """The factor `name` with this study's range (--range)."""
+        from dataclasses import replace
+        f = FACTORS[name]
+        if name in self.ranges:
+            lo, hi = self.ranges[name]
+            f = replace(f, lo=float(lo), hi=float(hi))
+        return f
+
+    def points(self) -> list["StudyPoint"]:
+        pts = []
+        if self.design in ("oat", "both"):
+            pts += oat_points(self.baseline(), [self.factor(n) for n in self.factors])
+        if self.design in ("morris", "both"):
+            pts += morris_points(self.baseline(), [self.factor(n) for n in self.factors],
+                                 self.trajectories, self.seed)
+        return pts
+
+
+@dataclass(frozen=True)
+class StudyPoint:
+    key: str                  # "oat-base", "oat-k-lo", "morris-3"
+    design: str               # oat | morris
+    factor: str               # the OAT factor moved ("" for the baseline and Morris)
+    end: str                  # lo | hi | level name ("" for the baseline and Morris)
+    values: dict
+
+
+def oat_points(base: dict, factors) -> list[StudyPoint]:
+    """Baseline, then each Factor (with its study range) at its ends / other levels."""
+    pts = [StudyPoint("oat-base", "oat", "", "", dict(base))]
+    for f in factors:
+        name = f.name
+        if f.kind == "level":
+            for lv in f.levels:
+                if lv != base[name]:
+                    pts.append(StudyPoint(f"oat-{name}-{lv}", "oat", name, str(lv),
+                                          {**base, name: lv}))
+            continue
+        for end, v in (("lo", f.lo), ("hi", f.hi)):
+            if base[name] is not None and abs(v - base[name]) < 1e-12:
+                continue          # the baseline itself (e.g. a sharp edge at 0 mm)
+            pts.append(StudyPoint(f"oat-{name}-{end}", "oat", name, end, {**base, name: v}))
+    return pts
+
+
+def unit_to_value(f, u: float):
+    """Factor f's value at the unit coordinate u in [0, 1] of its range."""
+    if f.kind == "level":
+        n = len(f.levels)
+        return f.levels[min(int(u * n), n - 1)]
+    return float(f.lo + u * (f.hi - f.lo))
+
+
+def value_to_unit(f, v) -> float:
+    if f.kind == "level":
+        return float(f.levels.index(v)) / max(len(f.levels) - 1, 1)
+    return (float(v) - f.lo) / (f.hi - f.lo)
+
+
+def morris_problem(factors) -> dict:
+    """SALib's problem on the unit cube (the factors' ranges mapped by unit_to_value)."""
+    return {"num_vars": len(factors), "names": [f.name for f in factors],
+            "bounds": [[0.0, 1.0]] * len(factors)}
+
+
+def morris_unit_sample(factors, trajectories: int, seed: int) -> np.ndarray:
+    from SALib.sample import morris as morris_sample
+    return morris_sample.sample(morris_problem(factors), trajectories, num_levels=MORRIS_LEVELS,
+                                seed=seed)
+
+
+def morris_points(base: dict, factors, trajectories: int, seed: int) -> list[StudyPoint]:
+    X = morris_unit_sample(factors, trajectories, seed)
+    return [StudyPoint(f"morris-{i}", "morris", "", "",
+                       {**base, **{f.name: unit_to_value(f, u) for f, u in zip(factors, row)}})
+            for i, row in enumerate(X)]
+
+
+def morris_indices(factors, points: list[StudyPoint], outputs: dict) -> dict:
+    """mu*, mu and sigma per factor for each output, as the output's change over the
+    factor's whole range (the elementary effect per unit of the range; for a level
+    factor, the change of switching its level): {output: {factor: {mu_star, mu, sigma}}}. `outputs` maps an
+    output name to the values at the Morris points, in order (NaN where a run failed:
+    then that output has no indices)."""
+    from SALib.analyze import morris as morris_analyze
+    X = np.array([[value_to_unit(f, p.values[f.name]) for f in factors] for p in points])
+    res = {}
+    for name, y in outputs.items():
+        y = np.asarray(y, dtype=float)
+        if y.size != X.shape[0] or not np.all(np.isfinite(y)):
+            continue
+        a = morris_analyze.analyze(morris_problem(factors), X, y, num_levels=MORRIS_LEVELS,
+                                   print_to_console=False)
+        # SALib divides each output change by the grid step (2/3 of the range); a level
+        # factor's change is a whole switch of level, so it is scaled back by the step
+        step = MORRIS_LEVELS / (2.0 * (MORRIS_LEVELS - 1))
+        res[name] = {f.name: {k: float(a[k][i]) * (step if f.kind == "level" else 1.0)
+                              for k in ("mu_star", "mu", "sigma")}
+                     for i, f in enumerate(factors)}
+    return res
+
+
+# -------------------------------------------------------------------- one run
+@dataclass(frozen=True)
+class RunTask:
+    """One cage force ramp of a study point (picklable: it travels to the workers)."""
+
+    point: str
+    constraint: str           # free | locked
+    family: str
+    resolution: int
+    max_force_n: float
+    values: dict
+
+
+def run_one(task: RunTask) -> dict:
+    """Run one ramp (in a worker): its metrics, particles, SPH steps and wall time.
+    A SimulationError is the task's failure (the executor reports it)."""
+    from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
+    case = case_input(task.family, task.values)
+    model = build_model(case, task.resolution)
+    # the driver's default pace, made explicit: the applied load is read off it
+    ramp_time = RAMP_TRANSITS * case.edge_m / effective_wave_speed(model)
+    t0 = time.perf_counter()
+    r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
+                        model=model, friction=case.cage_friction, ramp_time=ramp_time,
+                        cage_edge_radius=case.cage_edge_radius_m, load_path=LOAD_PATH,
+                        samples=int(SAMPLES * (1.0 + PEAK_HOLD)))
+    h = r.history.arrays()
+    if not (np.all(np.isfinite(h["pose"])) and np.all(np.isfinite(h["force_n"]))):
+        raise RuntimeError("non-finite cage pose or force in the ramp's history")
+    path = np.asarray(LOAD_PATH)
+    applied = task.max_force_n * np.interp(h["time_s"] / ramp_time, path[:, 0], path[:, 1])
+    m = ramp_metrics(applied, h["pose"], case.weak_direction, r.max_ke_ratio)
+    return {"metrics": m.to_dict(), "particles": int(r.sim.p.n), "sph_steps": int(r.sim.steps),
+            "wall_s": time.perf_counter() - t0}
+
+
+def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
+    out = []
+    for p in spec.points():
+        both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
+        for c in (("free", "locked") if both else ("free",)):
+            out.append(((p.key, c), RunTask(p.key, c, spec.family, spec.resolution,
+                                            spec.max_force_n, p.values)))
+    return out
+
+
+# -------------------------------------------------------------------- the table
+def row_of(point: StudyPoint, free: dict | None, locked: dict | None) -> dict:
+    """One CSV row: the point's factor values and its figures (None where a run is
+    missing or failed)."""
+    row = {"point": point.key, "design": point.design, "factor": point.factor, "end": point.end}
+    for n in FACTORS:
+        row[n] = point.values[n]
+    m = RampMetrics(**free["metrics"]) if free else None
+    for kn in ("1kN", "2kN", "3kN", "4kN"):
+        row[f"subsidence_{kn}"] = m.subsidence_mm[kn] if m else None
+        row[f"tilt_{kn}"] = m.tilt_deg[kn] if m else None
+    row["subsidence_peak"] = m.subsidence_end_mm if m else None
+    row["tilt_peak"] = m.tilt_end_deg if m else None
+    row["tilt_steepens_at"] = m.tilt_steepens_at_n if m else None
+    row["tilt_reversal"] = m.tilt_reversal_deg if m else None
+    row["tilt_reverses"] = m.tilt_reverses if m else None
+    row["icr_toward_strong"] = m.icr_toward_strong_mm if m else None
+    row["icr_where"] = m.icr_where if m else None
+    sub_l = locked["metrics"]["subsidence_end_mm"] if locked else None
+    row["subsidence_locked_peak"] = sub_l
+    row["free_locked_ratio"] = (m.subsidence_end_mm / sub_l if m and sub_l else None)
+    row["max_ke_ratio"] = m.max_ke_ratio if m else None
+    return row
+
+
+#: CSV columns after the factors: (key, unit).
+FIGURE_COLUMNS = (
+    ("subsidence_1kN", "mm"), ("subsidence_2kN", "mm"), ("subsidence_3kN", "mm"),
+    ("subsidence_4kN", "mm"), ("tilt_1kN", "deg"), ("tilt_2kN", "deg"), ("tilt_3kN", "deg"),
+    ("tilt_4kN", "deg"), ("subsidence_peak", "mm"), ("tilt_peak", "deg"),
+    ("tilt_steepens_at", "N"), ("tilt_reversal", "deg"), ("tilt_reverses", ""),
+    ("icr_toward_strong", "mm"), ("icr_where", ""), ("subsidence_locked_peak", "mm"),
+    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"),
+)
+HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""))
+
+
+def factor_unit(name: str) -> str:
+    u = FACTORS[name].unit
+    return "x preset" if u == "x" else u
+
+
+def columns() -> list[tuple[str, str]]:
+    return [*HEAD_COLUMNS, *((n, factor_unit(n)) for n in FACTORS), *FIGURE_COLUMNS]
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def write_csv(path, rows: list[dict]) -> None:
+    """The table, one row per point, units in the header (`name (unit)`); an empty
+    cell is a figure that does not exist (a failed run, a force the ramp did not
+    reach) or a factor at its preset value / off (plastic_poisson, yield_contrast,
+    tension_cutoff)."""
+    import csv
+    cols = columns()
+    tmp = f"{path}.part"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([f"{n} ({u})" if u else n for n, u in cols])
+        for r in rows:
+            w.writerow([_cell(r.get(n)) for n, _ in cols])
+    import os
+    os.replace(tmp, path)
+
+
+@dataclass
+class StudyResult:
+    spec: StudySpec
+    points: list
+    rows: list               # in point order; a point whose runs failed has empty figures
+    failed: list             # (point key, constraint, error)
+    wall_s: float
+    run_wall_s: list         # wall time of each finished run (s)
+    morris: dict
+    interrupted: bool = False    # Ctrl-C / SIGTERM: the rows are the points finished
+
+    def baseline(self) -> dict | None:
+        return next((r for r in self.rows if r["point"] == "oat-base"), None)
+
+
+def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
+              on_row=None, on_run=None) -> StudyResult:
+    """Run every point of `spec` (checked) through protocols.executor; `on_row(rows)`
+    gets the rows finished so far (point order) after each point completes, `on_run(done,
+    total)` after each run."""
+    from .executor import run_tasks
+    spec.check()
+    points = spec.points()
+    tasks = tasks_of(spec)
+    need = {p.key: 0 for p in points}
+    for (key, _), _t in tasks:
+        need[key] += 1
+    got: dict = {}
+    failed: list = []
+    walls: list = []
+    rows: dict = {}
+    by_key = {p.key: p for p in points}
+    t0 = time.perf_counter()
+
+    def done(o) -> None:
+        key, constraint = o.key
+        if o.ok:
+            got[(key, constraint)] = o.value
+            walls.append(o.value["wall_s"])
+        else:
+            got[(key, constraint)] = None
+            failed.append((key, constraint, o.error))
+        if on_run is not None:
+            on_run(len(got), len(tasks))
+        if sum((key, c) in got for c in ("free", "locked")) == need[key]:
+            rows[key] = row_of(by_key[key], got.get((key, "free")), got.get((key, "locked")))
+            if on_row is not None:
+                on_row([rows[p.key] for p in points if p.key in rows])
+
+    interrupted = False
+    try:
+        run_tasks(run_one, tasks, workers=workers, scheduler=scheduler, retries=0, on_done=done)
+    except KeyboardInterrupt:
+        interrupted = True
+    ordered = [rows.get(p.key) or row_of(p, None, None) for p in points]
+    if interrupted:
+        ordered = [rows[p.key] for p in points if p.key in rows]
+    morris = {}
+    mp = [p for p in points if p.design == "morris"]
+    if mp:
+        r = {p.key: rows.get(p.key) for p in mp}
+        outputs = {k: [(r[p.key] or {}).get(k) if r[p.key] and r[p.key].get(k) is not None
+                       else math.nan for p in mp]
+                   for k in ("subsidence_peak", "tilt_peak", "free_locked_ratio")}
+        if not interrupted:
+            morris = morris_indices([spec.factor(n) for n in spec.factors], mp, outputs)
+    return StudyResult(spec, points, ordered, failed, time.perf_counter() - t0, walls, morris,
+                       interrupted)
+
+
+def oat_effects(result: StudyResult, output: str) -> list[dict]:
+    """Per OAT factor: the output at its low and high end (or other level) and the
+    swing (hi - lo; for a level factor, other level - baseline), largest |swing| first."""
+    base = result.baseline()
+    if base is None or base.get(output) is None:
+        return []
+    out = []
+    for name in result.spec.factors:
+        ends = {r["end"]: r.get(output) for r in result.rows
+                if r["design"] == "oat" and r["factor"] == name}
+        f = result.spec.factor(name)
+        if f.kind == "level":
+            lv = next(iter(ends), None)
+            if lv is None or ends[lv] is None:
+                continue
+            lo_v, hi_v, lo_lab, hi_lab = base[output], ends[lv], str(base[name]), lv
+        else:
+            lo_v = ends.get("lo", base[output] if f.default is not None
+                            and abs(f.lo - f.default) < 1e-12 else None)
+            hi_v = ends.get("hi", base[output] if f.default is not None
+                            and abs(f.hi - f.default) < 1e-12 else None)
+            if lo_v is None or hi_v is None:
+                continue
+            lo_lab, hi_lab = f"{f.lo:g}", f"{f.hi:g}"
+        out.append({"factor": name, "label": f.label, "base": base[output], "lo": lo_v,
+                    "hi": hi_v, "lo_label": lo_lab, "hi_label": hi_lab, "swing": hi_v - lo_v})
+    return sorted(out, key=lambda e: -abs(e["swing"]))

@@ -1,0 +1,49 @@
+"""The sensitivity study's tornado figure (matplotlib Agg): per factor, the cage's
+axial subsidence and tilt at the ramp's peak with that factor at the low and at the
+high end of its range (others at the baseline), largest swing on top."""
+from __future__ import annotations
+
+from .study import StudyResult, oat_effects
+
+PANELS = (("subsidence_peak", "axial subsidence at {kn} kN (mm)"),
+          ("tilt_peak", "tilt into the 20 PCF half at {kn} kN (deg)"))
+
+
+def tornado(result: StudyResult, path: str) -> bool:
+    """Write the figure to `path` (PNG); False (nothing written) without OAT effects."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kn = f"{result.spec.max_force_n / 1e3:g}"
+    effects = {k: oat_effects(result, k) for k, _ in PANELS}
+    if not any(effects.values()):
+        return False
+    n = max(len(e) for e in effects.values())
+    fig, axes = plt.subplots(1, 2, figsize=(14, 2.2 + 0.45 * n), sharey=False)
+    for ax, (key, xlabel) in zip(axes, PANELS):
+        eff = effects[key]
+        if not eff:
+            ax.set_visible(False)
+            continue
+        base = eff[0]["base"]
+        for i, e in enumerate(reversed(eff)):
+            ax.barh(i, e["lo"] - base, left=base, color="tab:blue", height=0.6,
+                    label="low end of the range" if i == 0 else None)
+            ax.barh(i, e["hi"] - base, left=base, color="tab:orange", height=0.6, alpha=0.85,
+                    label="high end of the range (or the other level)" if i == 0 else None)
+        ax.set_yticks(range(len(eff)))
+        ax.set_yticklabels([f"{e['label']}: {e['lo_label']} / {e['hi_label']}"
+                            for e in reversed(eff)], fontsize=8)
+        ax.axvline(base, color="k", lw=1.0, label=f"baseline ({base:.2f})")
+        ax.set_xlabel(xlabel.format(kn=kn))
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.6 / n),
+                  ncol=3, frameon=False)
+        ax.grid(axis="x", alpha=0.3)
+    s = result.spec
+    fig.suptitle(f"One-at-a-time sensitivity of the SPH cage ramp ({s.family}, "
+                 f"{s.resolution} particles per edge, all cage DOF free)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True

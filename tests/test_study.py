@@ -1,0 +1,181 @@
+"""The sensitivity study (`vivo-bench study sensitivity`): run from the CLI at 4
+particles per edge with a handful of points, checked against what physics fixes; its
+metrics, Morris design and input checks without the SPH."""
+import csv
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from protocols.study import StudySpec, morris_indices, morris_points, unit_to_value
+from protocols.study_factors import FACTORS, StudyError
+from protocols.study_metrics import ramp_metrics, tilt_deg
+
+
+def _study(tmp_path, *args):
+    out = tmp_path / "study"
+    p = subprocess.run([sys.executable, "-m", "protocols.cli", "study", "sensitivity",
+                        "--out", str(out), "--resolution", "4", "--json", "--quiet", *args],
+                       capture_output=True, text=True, timeout=600)
+    return p, out
+
+
+def _rows(out):
+    with open(out / "study.csv") as fh:
+        rd = csv.reader(fh)
+        head = next(rd)
+        return head, [dict(zip(head, r)) for r in rd]
+
+
+def _num(row, key):
+    return float(row[key]) if row[key] != "" else None
+
+
+def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path):
+    # to 2 kN: at 4 particles per edge the foam under the cage is 2-3 particles deep
+    # and its response beyond ~3 kN is not quasi-static (KE ratio 0.5)
+    p, out = _study(tmp_path, "--factors", "youngs_modulus", "--locked", "base",
+                    "--max-force-kn", "2")
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    head, rows = _rows(out)
+    # units in the header, one row per point (baseline, E low, E high)
+    assert "subsidence_4kN (mm)" in head and "tilt_4kN (deg)" in head
+    assert "youngs_modulus (x preset)" in head and "tilt_steepens_at (N)" in head
+    assert [r["point"] for r in rows] == ["oat-base", "oat-youngs_modulus-lo",
+                                          "oat-youngs_modulus-hi"]
+    base, lo, hi = rows
+    # the figures at 1 and 2 kN exist; 3 and 4 kN lie beyond this ramp's peak
+    for r in rows:
+        assert all(_num(r, f"subsidence_{kn}kN (mm)") is not None for kn in (1, 2))
+        assert all(r[f"subsidence_{kn}kN (mm)"] == "" for kn in (3, 4))
+    # the weaker (20 PCF) half gives way first: the cage tilts into it
+    assert _num(base, "tilt_2kN (deg)") > 0.3
+    # freeing the rotation can only let the cage sink further (fewer constraints)
+    assert _num(base, "free_locked_ratio (-)") >= 1.0
+    # Young's modulus x 0.8 / x 1.3: at 1 kN the foam is mostly elastic, so the
+    # subsidence falls with E; an all-elastic response would scale as 1/E exactly
+    # (ratio 1.3/0.8), plastic flow (its yield unscaled) only brings the ratio nearer 1
+    s_lo, s_b, s_hi = (_num(r, "subsidence_1kN (mm)") for r in (lo, base, hi))
+    assert s_lo > s_b > s_hi
+    assert 1.0 < s_lo / s_hi <= 1.3 / 0.8 * 1.03
+    assert (out / "tornado.png").stat().st_size > 10_000
+    assert s["not_varied"] and s["oat_subsidence_peak"][0]["factor"] == "youngs_modulus"
+    assert json.loads((out / "study.json").read_text())["spec"]["resolution"] == 4
+
+
+def test_symmetric_block_never_tilts(tmp_path):
+    p, out = _study(tmp_path, "--set", "layout=uniform", "--factors", "block_edge",
+                    "--locked", "none", "--max-force-kn", "2")
+    assert p.returncode == 0, p.stderr
+    _, rows = _rows(out)
+    assert [r["block_edge (mm)"] for r in rows] == ["22.4", "25.4"]
+    for r in rows:
+        assert _num(r, "subsidence_2kN (mm)") > 0.1
+        # mirror symmetry about the cage's mid-plane: any tilt is round-off
+        for kn in (1, 2):
+            assert abs(_num(r, f"tilt_{kn}kN (deg)")) < 1e-6
+        assert r["tilt_steepens_at (N)"] == "" and r["tilt_reverses"] == "no"
+
+
+def test_bad_input_is_refused_before_any_run(tmp_path):
+    from protocols.cli import main
+    out = tmp_path / "o"
+    for argv, flag in ((["--resolution", "3"], "--resolution"),
+                       (["--factors", "k,colour"], "--factors"),
+                       (["--factors", "k", "--range", "k=0.5:4"], "--range"),
+                       (["--factors", "k", "--set", "cage_friction=-0.1"], "--set"),
+                       (["--factors", "k", "--set", "layout=diagonal"], "--set"),
+                       (["--design", "morris", "--factors", "k"], "--factors"),
+                       (["--factors", "k", "--workers", "0"], "--workers")):
+        assert main(["study", "sensitivity", "--out", str(out), *argv]) == 2
+        assert not out.exists()
+    out.mkdir()
+    (out / "study.csv").write_text("kept\n")
+    assert main(["study", "sensitivity", "--out", str(out), "--factors", "k"]) == 2
+    assert (out / "study.csv").read_text() == "kept\n"
+    with pytest.raises(StudyError, match="--set"):
+        StudySpec(factors=("k",), base={"k": 1.1}).check()
+
+
+def test_morris_recovers_the_effects_of_a_linear_response():
+    # y = sum a_i u_i over the unit ranges: every elementary effect of factor i is
+    # exactly a_i, so mu* = |a_i| and sigma = 0 (Morris 1991)
+    names = ("plateau_slope", "k", "cage_friction", "layout")
+    facs = [FACTORS[n] for n in names]
+    a = {"plateau_slope": 2.0, "k": -0.5, "cage_friction": 0.0, "layout": 3.0}
+    pts = morris_points({f.name: f.default for f in FACTORS.values()}, facs, 6, 1)
+    assert len(pts) == 6 * (len(names) + 1)
+
+    def unit(f, v):
+        return 0.0 if f.kind == "level" and v == f.levels[0] else (
+            1.0 if f.kind == "level" else (v - f.lo) / (f.hi - f.lo))
+
+    y = [sum(a[f.name] * unit(f, p.values[f.name]) for f in facs) for p in pts]
+    idx = morris_indices(facs, pts, {"y": y})["y"]
+    for n in names:
+        assert idx[n]["mu_star"] == pytest.approx(abs(a[n]), abs=1e-9)
+        assert idx[n]["sigma"] == pytest.approx(0.0, abs=1e-9)
+    assert unit_to_value(FACTORS["layout"], 0.99) == "along"
+
+
+def test_centre_of_rotation_tilt_and_steepening_of_a_known_motion():
+    # a cage pivoting about its strong-side bottom edge (x = +8 mm, the weak half at
+    # -x) from 2 kN on, sinking uniformly before: the tilt rate steps up at 2 kN
+    f = np.linspace(0.0, 4000.0, 401)
+    phi = np.radians(np.where(f > 2000.0, (f - 2000.0) * 2e-3, 0.0))     # 4 deg at 4 kN
+    sink = 1e-3 * f / 4000.0 * (f <= 2000.0) + 0.5e-3 * (f > 2000.0) + 8e-3 * np.sin(phi)
+    pose = np.zeros((f.size, 6))
+    pose[:, 2] = -sink
+    pose[:, 4] = -phi              # lowering the -x end is a negative rotation about y
+    np.testing.assert_allclose(tilt_deg(pose, (-1.0, 0.0, 0.0)), np.degrees(phi), atol=1e-12)
+    m = ramp_metrics(f, pose, (-1.0, 0.0, 0.0))
+    assert m.tilt_deg["4kN"] == pytest.approx(4.0, rel=1e-9)
+    assert m.subsidence_mm["2kN"] == pytest.approx(0.5, rel=1e-9)
+    assert m.tilt_steepens_at_n == pytest.approx(2100.0, abs=100.0)
+    assert not m.tilt_reverses
+    # sin(phi)/phi over 3-4 kN: within 0.1 % of the 8 mm edge
+    assert m.icr_toward_strong_mm == pytest.approx(8.0, rel=2e-3)
+    assert m.icr_where == "near the strong-side edge"
+    # the same motion rocking back by 1 deg over its last 0.5 kN is a reversal
+    back = pose.copy()
+    back[-50:, 4] = back[-51, 4] + np.radians(np.linspace(0.0, 1.0, 51)[1:])
+    rb = ramp_metrics(f, back, (-1.0, 0.0, 0.0))
+    assert rb.tilt_reverses and rb.tilt_reversal_deg == pytest.approx(1.0, rel=1e-9)
+
+
+def test_rounded_cage_edge_distance_is_exact():
+    from solver.sph.bodies import cage
+    from solver.sph.shapes import shape_sdf
+    c = cage((0.0, 0.0, 0.0), edge_radius=1e-3)
+    # 16 x 12 x 10 mm box, 1 mm edge radius: the rounded bottom long edge is a
+    # quarter cylinder about the line (y, z) = (5, 1) mm, so a point outside it lies
+    # its distance from that line minus 1 mm from the surface
+    y, z = 6e-3 + 1e-3, -1e-3
+    d, nx, ny, nz = shape_sdf(c.shape, c.par, 0.0, y, z)
+    assert d == pytest.approx(math.hypot(y - 5e-3, z - 1e-3) - 1e-3, abs=1e-12)
+    assert (ny, nz) == pytest.approx((math.sqrt(0.5), -math.sqrt(0.5)), abs=1e-12)
+    # a face far from the edges is where it was
+    assert shape_sdf(c.shape, c.par, 0.0, 0.0, -2e-3)[0] == pytest.approx(2e-3, abs=1e-12)
+    with pytest.raises(ValueError, match="edge_radius"):
+        cage((0.0, 0.0, 0.0), edge_radius=5e-3)
+
+
+def test_study_ranges_cover_the_published_spread():
+    from protocols.study_factors import literature_table
+    from solver.materials import foam_pair
+    rows = literature_table()
+    by = {(r["pcf"], r["source"].split(",")[0].split(" 20")[0]): r for r in rows}
+    # the yield contrast of every source that measured both foams
+    ratios = [by[(30, s)]["yield_mpa"][0] / by[(20, s)]["yield_mpa"][0]
+              for s in ("Sawbones datasheet", "Issa et al.", "Schulze et al.")]
+    f = FACTORS["yield_contrast"]
+    assert f.lo <= min(ratios) and max(ratios) <= f.hi
+    # E of 20 PCF in ASTM F1839-08 relative to CF-Issa's 200 MPa (0.84-1.29)
+    weak, _ = foam_pair("CF-Issa")
+    lo, hi = by[(20, "ASTM F1839-08")]["youngs_modulus_mpa"]
+    e = FACTORS["youngs_modulus"]
+    assert e.lo <= lo / (weak.youngs_modulus_pa / 1e6) and hi / (weak.youngs_modulus_pa / 1e6) <= e.hi
