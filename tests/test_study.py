@@ -179,3 +179,45 @@ def test_study_ranges_cover_the_published_spread():
     lo, hi = by[(20, "ASTM F1839-08")]["youngs_modulus_mpa"]
     e = FACTORS["youngs_modulus"]
     assert e.lo <= lo / (weak.youngs_modulus_pa / 1e6) and hi / (weak.youngs_modulus_pa / 1e6) <= e.hi
+
+
+def _linear_ramp(task):
+    """A stand-in for the SPH ramp with known effects (for the orchestration only):
+    subsidence = 2 + 1.0 u(plateau_slope) - 0.5 u(k) mm, tilt = 10 + 3 [layout along]
+    deg; the locked twin sinks 80 % as far."""
+    from protocols.study import StudySpec
+    spec = StudySpec()
+    u = {n: (task.values[n] - spec.factor(n).lo) / (spec.factor(n).hi - spec.factor(n).lo)
+         for n in ("plateau_slope", "k")}
+    sub = 2.0 + 1.0 * u["plateau_slope"] - 0.5 * u["k"]
+    if task.constraint == "locked":
+        sub *= 0.8
+    tilt = 10.0 + (3.0 if task.values["layout"] == "along" else 0.0)
+    at = {f"{k}kN": None for k in (1, 2, 3, 4)}
+    m = {"peak_force_n": 4000.0, "subsidence_end_mm": sub, "tilt_end_deg": tilt,
+         "subsidence_mm": at, "tilt_deg": at, "tilt_steepens_at_n": None,
+         "tilt_reversal_deg": 0.0, "tilt_reverses": False, "icr_toward_strong_mm": None,
+         "icr_where": "", "max_ke_ratio": 0.0}
+    return {"metrics": m, "particles": 0, "sph_steps": 0, "wall_s": 0.0}
+
+
+def test_study_orchestration_merges_twins_and_screens(monkeypatch, tmp_path):
+    import protocols.study as study
+    from protocols.study_plots import tornado
+    monkeypatch.setattr(study, "run_one", _linear_ramp)
+    spec = StudySpec(design="both", factors=("plateau_slope", "k", "layout"), trajectories=3,
+                     locked="all", resolution=4)
+    seen = []
+    res = study.run_study(spec, workers=2, on_row=lambda rows: seen.append(len(rows)))
+    assert not res.failed and not res.interrupted
+    assert len(res.rows) == 1 + 2 + 2 + 1 + 3 * 4 and seen[-1] == len(res.rows)
+    base = res.baseline()
+    assert base["free_locked_ratio"] == pytest.approx(1.25, rel=1e-12)
+    eff = {e["factor"]: e["swing"] for e in study.oat_effects(res, "subsidence_peak")}
+    assert eff == pytest.approx({"plateau_slope": 1.0, "k": -0.5, "layout": 0.0})
+    m = res.morris["subsidence_peak"]
+    assert m["plateau_slope"]["mu_star"] == pytest.approx(1.0)
+    assert m["k"]["mu"] == pytest.approx(-0.5)
+    assert res.morris["tilt_peak"]["layout"]["mu_star"] == pytest.approx(3.0)
+    study.write_csv(tmp_path / "t.csv", res.rows)
+    assert tornado(res, str(tmp_path / "t.png"))
