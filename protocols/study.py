@@ -116,7 +116,7 @@ class StudySpec:
 
     # ---------------------------------------------------------------- design
     def baseline(self) -> dict:
-        return resolve_values(self.family, self.base)
+        return resolve_values(self.base)
 
     def factor(self, name: str):
         """The factor `name` with this study's range (--range)."""

@@ -155,7 +155,7 @@ def literature_table() -> list[dict]:
     return rows
 
 
-def resolve_values(family: str, overrides: dict) -> dict:
+def resolve_values(overrides: dict) -> dict:
     """Every factor's value (edge units): the defaults, with `overrides` applied (checked)."""
     vals = {}
     for name, f in FACTORS.items():
