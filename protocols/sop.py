@@ -32,8 +32,12 @@ def run_sop(setup: str = "fc", specimen: str = DEFAULT_SPECIMEN, material: str =
             cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ, stop_mm: float = 9.0,
             sample: str | None = None, subscribers=(), rig_options: dict | None = None,
             engine_hook=None, coordinates: str | None = None, extra_monitors=(),
-            handle_signals: bool = False) -> dict:
+            handle_signals: bool = False, trackers: bool = True) -> dict:
     """Run the FC or BSJ plan; returns the summary dict (see protocols/analysis.py).
+
+    `trackers` False leaves the optical trackers (rig/tracker.py) off: a run scored
+    from its load record (a sweep point) has no use for their frames, which cost
+    about a fifth of an FC run on the fast specimens.
 
     `handle_signals` (front-ends in the main thread): SIGINT / SIGTERM during the run
     interrupt it (the rig holds, the file records "interrupted"), no traceback."""
@@ -50,7 +54,8 @@ def run_sop(setup: str = "fc", specimen: str = DEFAULT_SPECIMEN, material: str =
     col = Collector()
     subs = [col] + ([recorder] if recorder else []) + list(subscribers)
     engine = RunEngine(rig, subs)
-    engine.subscribe(Tracker(engine.emit))          # SOP 11-12: the optical trackers
+    if trackers:
+        engine.subscribe(Tracker(engine.emit))      # SOP 11-12: the optical trackers
     if engine_hook is not None:
         engine_hook(engine)
     plan = PLANS[setup](peak_n=peak_n, preload_n=preload_n, cycle_hz=cycle_hz, stop_mm=stop_mm,

@@ -89,7 +89,8 @@ def operating_point(setup: str = "fc", specimen: str = "winkler", material: str 
             got["servo"] = rig.servo_model()
 
     run_sop(setup, specimen=specimen, material=material, gains=gains, speedup=speedup,
-            peak_n=peak, subscribers=(take,), engine_hook=lambda e: holder.update(engine=e))
+            peak_n=peak, subscribers=(take,), engine_hook=lambda e: holder.update(engine=e),
+            trackers=False)
     if "K" not in got:
         raise TuneError("--at-force-n", force_n, "a force the SOP reaches with these gains "
                         "(the run stopped before it)")
@@ -125,7 +126,7 @@ def scored_run(setup: str, specimen: str, material: str, gains: GainSet, speedup
     """One full SOP run with `gains`, scored on tracking, step, off-axis loads, stability."""
     col = Collector()
     s = run_sop(setup, specimen=specimen, material=material, gains=gains, speedup=speedup,
-                peak_n=peak_n, subscribers=(col,))
+                peak_n=peak_n, subscribers=(col,), trackers=False)
     ramp = col.recorded(("ramp",))
     hold = col.recorded(("peak",))
     rms = mx = over = settle = math.nan

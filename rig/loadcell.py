@@ -39,19 +39,43 @@ def gravity_wrench(lcg, pose, out):
 
 
 @njit(cache=True)
-def read(lcp, lcx, lcg, w_spec, pose, noisy, gw, out):
-    """Load-cell reading into `out` (6); `gw` is scratch for the gravity wrench."""
+def read_sample(lcp, lcx, lcg, w_spec, pose, z, k, gw, out):
+    """Load-cell reading into `out` (6) with the noise draws of row k of `z` (rows of six
+    standard normals, one per channel; an empty `z` means noise-free); `gw` is scratch
+    for the gravity wrench. The tick loop draws a chunk's noise in one call before it
+    starts (rig/machine.py), which is cheaper than one draw per channel per tick."""
     gravity_wrench(lcg, pose, gw)
+    noisy = z.shape[0] > 0
     for i in range(6):
         acc = 0.0
         for j in range(6):
             acc += lcx[i, j] * (w_spec[j] + gw[j])
         acc += lcp[i, LC_OFFSET] - lcp[i, LC_ZERO]
         if noisy:
-            acc += lcp[i, LC_NOISE] * np.random.standard_normal()
+            acc += lcp[i, LC_NOISE] * z[k, i]
         if lcg[LCG_COMP] != 0.0:
             acc -= gw[i] - lcg[LCG_AT_ZERO + i]
         out[i] = acc
+
+
+@njit(cache=True)
+def read(lcp, lcx, lcg, w_spec, pose, noisy, gw, out):
+    """Load-cell reading into `out` (6), drawing its noise from numba's generator when
+    `noisy` (the same sequence as numpy's legacy RandomState: channel order)."""
+    z = np.zeros((1 if noisy else 0, 6))
+    if noisy:
+        for i in range(6):
+            z[0, i] = np.random.standard_normal()
+    read_sample(lcp, lcx, lcg, w_spec, pose, z, 0, gw, out)
+
+
+def noise_draws(seed: int, ticks: int, noisy: bool) -> np.ndarray:
+    """The standard-normal draws of `ticks` ticks (ticks, 6) from `seed`: numpy's
+    legacy generator, the stream numba's `np.random.seed(seed)` gives, channel by
+    channel and tick by tick; (0, 6) when the cell is noise-free."""
+    if not noisy:
+        return np.zeros((0, 6))
+    return np.random.RandomState(seed).standard_normal((ticks, 6))
 
 
 def arrays(offset, noise, crosstalk=None, mass_kg=0.0, com_m=(0.0, 0.0, 0.0),

@@ -24,7 +24,7 @@ from rig.errors import RigError
 from rig.event_monitor import (EXIT_RESOLVE, EXIT_SPECIMEN, EXIT_STOP_REQUEST, EXIT_TIMEOUT,
                                monitor_array)
 from rig.loadcell import arrays as loadcell_arrays
-from rig.loadcell import auto_zero
+from rig.loadcell import auto_zero, noise_draws
 from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
                         AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, NREC, NSEG,
                         REC_LOAD, SEG_DT, SEG_MAXTICKS, SEG_NOISE, SEG_OSC_COUNT, SEG_OSC_RATIO,
@@ -195,9 +195,11 @@ class Machine:
             seg[SEG_TAU0] = done * self.clock.tick_s * self.clock.speedup
             seg[SEG_MAXTICKS] = min(chunk, n - done)
             seg[SEG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
+            noise = noise_draws(int(seg[SEG_SEED]), int(seg[SEG_MAXTICKS]), seg[SEG_NOISE] != 0.0)
             ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
                                               wn, self.lcp, self.lcx, self.lcg, mon, kernel.kind,
-                                              kernel.par, kernel.state, self.wspec, rec[done:])
+                                              kernel.par, kernel.state, self.wspec, rec[done:],
+                                              noise)
             block = rec[done:done + ticks]
             done += ticks
             blocks.append(self.acq.process(block))

@@ -28,10 +28,10 @@ from rig.layout import (AX_CAP, AX_CROSS, AX_EPEAK, AX_EPREV, AX_ESIGN, AX_GROW,
                         AX_ENC, AX_OSC, AX_REF, AX_SUST, AX_TRAVEL, AX_U, AX_UREF, AX_VLIG, AX_X,
                         FB_ERROR, FB_LOAD, FB_POSE, MON_CH, MON_HI, MON_LO, NFB, REC_CAGE,
                         REC_LOAD, REC_POSE, REC_SETPOINT, REC_TIME, SEG_DT, SEG_MAXTICKS,
-                        SEG_NOISE, SEG_OSC_COUNT, SEG_OSC_RATIO, SEG_OSC_SUST, SEG_OSC_WIN,
-                        SEG_SEED, SEG_SETTLE_AXIS, SEG_SETTLE_TICKS, SEG_SETTLE_TOL,
+                        SEG_OSC_COUNT, SEG_OSC_RATIO, SEG_OSC_SUST, SEG_OSC_WIN,
+                        SEG_SETTLE_AXIS, SEG_SETTLE_TICKS, SEG_SETTLE_TOL,
                         SEG_SPEEDUP, SEG_T0, SEG_TAU0, SEG_WFEND, SETTLE_ALL)
-from rig.loadcell import read
+from rig.loadcell import read_sample
 from rig.servo import encoder, servo_step
 from solver.codes import S_CAGE, STATUS_FAILED, STATUS_RESOLVE
 from solver.dispatch import respond
@@ -83,18 +83,18 @@ def _oscillating(ax, a, e, win_end, ratio, count, sustained):
 
 @njit(cache=True)
 def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
-                kind, spar, sstate, wspec, rec):
+                kind, spar, sstate, wspec, rec, noise):
     """Run ticks until the segment ends or an event; returns (ticks, exit code, detail).
 
-    (kind, spar, sstate) is the specimen's kernel handle; wspec (6) its last wrench."""
+    (kind, spar, sstate) is the specimen's kernel handle; wspec (6) its last wrench;
+    `noise` the load cell's standard-normal draws, one row per tick (at least
+    SEG_MAXTICKS rows; none when the cell is noise-free: rig/loadcell.noise_draws)."""
     dt = seg[SEG_DT]
     speed = seg[SEG_SPEEDUP]
     nmax = int(seg[SEG_MAXTICKS])
     settle_axis = int(seg[SEG_SETTLE_AXIS])
     settle_need = int(seg[SEG_SETTLE_TICKS])
     win = int(seg[SEG_OSC_WIN])
-    noisy = seg[SEG_NOISE] != 0.0
-    np.random.seed(int(seg[SEG_SEED]))
     wi = np.zeros(6, dtype=np.int64)
     load = np.zeros(6)
     gw = np.zeros(6)
@@ -109,7 +109,7 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
         tau = seg[SEG_TAU0] + speed * (i * dt)
         for a in range(6):
             pose[a] = ax[a, AX_X]
-        read(lcp, lcx, lcg, wspec, pose, noisy, gw, load)
+        read_sample(lcp, lcx, lcg, wspec, pose, noise, i, gw, load)
         win_end = win > 0 and (i + 1) % win == 0
         for a in range(6):
             rel[a] = encoder(ax, a) - ax[a, AX_REF]

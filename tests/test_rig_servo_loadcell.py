@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from rig.loadcell import GRAVITY_M_S2, arrays, auto_zero, read
+from numba import njit
+
+from rig.loadcell import GRAVITY_M_S2, arrays, auto_zero, noise_draws, read, read_sample
 from rig.servo import (AX_AMAX, AX_ENC, AX_U, AX_V, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX,
                        encoder, servo_step)
 
@@ -66,6 +68,33 @@ def test_auto_zero_noise_and_gravity_compensation():
         samples[i] = out
     # 20000 samples: the sample sd scatters by 1 / sqrt(2 n) = 0.5 %; 3 % is 6 sigma
     assert samples.std(axis=0) == pytest.approx(noise, rel=0.03)
+
+
+@njit
+def _seeded_reads(seed, lcp, lcx, lcg, n, out):
+    np.random.seed(seed)
+    gw, one = np.zeros(6), np.zeros(6)
+    for k in range(n):
+        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, one)
+        out[k] = one
+
+
+def test_pre_drawn_noise_is_the_stream_the_tick_loop_drew_itself():
+    """The tick loop reads the cell with a chunk's draws made in numpy before it starts
+    (rig/machine.py); they must be the very numbers numba's seeded generator gave the
+    loop when it drew per channel per tick, so records did not change: exact equality."""
+    lcp, lcx, lcg = arrays(np.array([1.0, -2.0, 3.0, 0.01, 0.02, -0.03]),
+                           np.array([0.15, 0.15, 0.3, 0.004, 0.004, 0.002]), None, 0.5,
+                           (0.0, 0.0, 0.03), True)
+    n, seed = 500, 20240611
+    inline = np.empty((n, 6))
+    _seeded_reads(seed, lcp, lcx, lcg, n, inline)
+    z = noise_draws(seed, n, True)
+    pre, gw = np.empty((n, 6)), np.zeros(6)
+    for k in range(n):
+        read_sample(lcp, lcx, lcg, np.zeros(6), np.zeros(6), z, k, gw, pre[k])
+    assert np.array_equal(inline, pre)
+    assert noise_draws(seed, n, False).shape == (0, 6)
 
 
 def test_crosstalk_matrix_mixes_the_channels():
