@@ -52,6 +52,19 @@ class Collector:
         return np.vstack(parts) if parts else np.zeros((0, len(COLUMNS)))
 
 
+#: Summary keys of the off-axis loads and their record columns.
+OFFAXIS_COLUMNS = (("fx_n", "load_Fx_n"), ("fy_n", "load_Fy_n"), ("mx_nm", "load_Mx_nm"),
+                   ("my_nm", "load_My_nm"), ("mz_nm", "load_Mz_nm"))
+
+
+def offaxis_max(rec: np.ndarray) -> dict:
+    """The largest |filtered| Fx, Fy (N), Mx, My, Mz (N.m) over recorded rows (NaN
+    when there are none)."""
+    if not len(rec):
+        return {key: math.nan for key, _ in OFFAXIS_COLUMNS}
+    return {key: float(np.max(np.abs(rec[:, _I[c]]))) for key, c in OFFAXIS_COLUMNS}
+
+
 def summarize(col: Collector, weak_side: int, reference_cage: np.ndarray | None = None) -> dict:
     """The run summary (edge units labelled) from a Collector."""
     rec = col.recorded()
@@ -67,9 +80,7 @@ def summarize(col: Collector, weak_side: int, reference_cage: np.ndarray | None 
         out.update(peak_force_n=float(vl[k]), axial_subsidence_mm=float(-z[k] * 1e3),
                    rotation_deg=float(np.degrees(rot[k])),
                    max_rotation_deg=float(np.degrees(np.max(np.abs(rot)))))
-        names = (("fx_n", "load_Fx_n"), ("fy_n", "load_Fy_n"), ("mx_nm", "load_Mx_nm"),
-                 ("my_nm", "load_My_nm"), ("mz_nm", "load_Mz_nm"))
-        out["offaxis_max"] = {key: float(np.max(np.abs(rec[:, _I[c]]))) for key, c in names}
+        out["offaxis_max"] = offaxis_max(rec)
     out["events"] = [{k: v for k, v in e.items() if k in ("name", "action", "step", "rig_time_s")}
                      for e in col.events]
     return out

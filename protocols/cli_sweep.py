@@ -1,7 +1,8 @@
 """`vivo-bench sweep ...`: run a grid of gain sets for one axis as full SOP runs.
 
     vivo-bench sweep --setup fc --axis SI --kp 0.5x:2x:10 [--ki A:B:N] [--kd A:B:N]
-        [--specimen ...] [--workers N | --scheduler tcp://HOST:PORT] [--out FILE.h5]
+        [--specimen ...] [--excitation sop|step-ramp] [--workers N | --scheduler ADDR]
+        [--out FILE.h5]
         [--plot FILE.png] [--best-gains FILE.toml] [--json] [--resume] [--quiet]
 
 JSON keys: points, best (gains and scores, or null when no point is feasible),
@@ -17,6 +18,7 @@ import signal
 import sys
 from pathlib import Path
 
+from protocols.tuning_runs import EXCITATIONS
 from solver.factory import SPECIMENS
 from solver.materials import FOAM_FAMILIES
 
@@ -32,6 +34,9 @@ def register(sub) -> None:
     p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="start gain set: the other gains and the 'x' multiples (default shipped)")
+    p.add_argument("--excitation", default="sop", choices=EXCITATIONS,
+                   help="each point runs the full SOP (default) or the short standard "
+                        "excitation: a 1 kN VL force step, then 20 s of the SOP's ramp")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="SOP waveform speed-up of every run (default 1: the SOP's rate)")
     p.add_argument("--workers", type=int, default=None,
@@ -89,7 +94,7 @@ def _sweep(args) -> int:
     _check_file(args.best_gains, "--best-gains", (".toml",))
     start = gainsets.load(args.gains)
     spec = make_spec(args.setup, args.axis, ranges, args.specimen, args.material, start,
-                     args.speedup)
+                     args.speedup, args.excitation)
     show = not args.quiet and sys.stderr.isatty()
     old = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
@@ -119,6 +124,7 @@ def _sweep(args) -> int:
            "wall_s": res.wall_s, "table": args.out, "csv": csv_path, "plot": args.plot,
            "best_gains": args.best_gains if best is not None else None,
            "failed": res.failed, "resumed": res.resumed, "objective": res.objective,
+           "excitation": spec.excitation,
            "workers": None if args.scheduler else workers, "scheduler": args.scheduler}
     print(json.dumps(out) if args.json else _text(res, best))
     return 4 if res.failed else 0
@@ -131,7 +137,8 @@ def _raise_interrupt(signum, frame):
 def _text(res, best) -> str:
     spec = res.spec
     keys = list(spec.grids)
-    lines = [f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen}: {len(res.rows)} points "
+    lines = [f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen} ({spec.excitation}): "
+             f"{len(res.rows)} points "
              f"in {res.wall_s:.1f} s ({res.resumed} from the file, {res.failed} failed); "
              f"objective {res.objective}"]
     head = "".join(f"{k:>12s}" for k in keys) + f"{res.objective:>16s}{'pm_deg':>9s}{'ok':>5s}  events"
@@ -162,4 +169,4 @@ def _plot(res, best, path: str) -> None:
     heatmap(x, y, z, [feasible(r) for r in rows], b, f"{xk} ({gain_units(spec.axis, xk)})",
             f"{yk} ({gain_units(spec.axis, yk)})" if yk else "", f"{res.objective} ({unit})",
             path, f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen} "
-            f"({len(rows)} full SOP runs)")
+            f"({len(rows)} {'full SOP runs' if spec.excitation == 'sop' else 'step-ramp runs'})")

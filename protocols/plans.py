@@ -113,6 +113,8 @@ class Plan:
     def __init__(self, name: str, factory, *args, **kwargs):
         self.name = name
         self._factory, self._args, self._kwargs = factory, args, kwargs
+        #: the parameter object of a plan built from one (SopParameters, StepRampParameters)
+        self.parameters = args[0] if len(args) == 1 and not kwargs else None
 
     def __iter__(self):
         return self._factory(*self._args, **self._kwargs)
@@ -224,3 +226,92 @@ def bsj(**kw) -> Plan:
 
 
 PLANS = {"fc": fc, "bsj": bsj}
+
+
+# ------------------------------------------------------- short standard excitation
+#: The short standard excitation for gain tuning (a sweep point's alternative to the
+#: full SOP): VL steps from the pre-load to STEP_N, is held until it settles (VL
+#: within 2 N for 0.5 s, at most STEP_SETTLE_MAX_S rig s), then ramps on at the SOP's
+#: loading rate ((4 kN - pre-load) x 0.0065 Hz = 25.9 N/s) for RAMP_S waveform s.
+STEP_N = 1000.0
+STEP_SETTLE = PEAK_SETTLE
+STEP_SETTLE_MAX_S = 10.0
+RAMP_S = 20.0
+
+
+@dataclass(frozen=True)
+class StepRampParameters:
+    """The short excitation's numbers (SI except where the name says): see `step_ramp`."""
+    setup: str
+    step_n: float = STEP_N
+    ramp_s: float = RAMP_S
+    peak_n: float = 4000.0           # with cycle_hz, sets the SOP's ramp rate
+    preload_n: float = 10.0
+    cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ
+    stop_mm: float = 9.0
+    gains: object = None
+    sample: str = ""
+
+    @property
+    def rate_n_s(self) -> float:
+        """The SOP's VL loading rate (N/s of waveform time)."""
+        return (self.peak_n - self.preload_n) * self.cycle_hz
+
+    @property
+    def end_n(self) -> float:
+        return self.step_n + self.rate_n_s * self.ramp_s
+
+
+def force_step(step_n: float):
+    """VL's setpoint jumps to `step_n` and is held until VL settles; snapshot "step".
+    Answers the segment's outcome."""
+    yield from ps.step("force step", "tune", f"VL force step to {step_n:g} N, held until it "
+                                             "settles")
+    res = yield from ps.segment("force step", "step", {"SI": hold(step_n)}, STEP_SETTLE,
+                                STEP_SETTLE_MAX_S)
+    yield from ps.snapshot("step")
+    return res
+
+
+def hold_pose():
+    """Stop and hold: every axis in displacement control at its present pose."""
+    yield from ps.step("hold", "tune", "all axes hold their pose (displacement control)")
+    for ax in AXES:
+        yield from ps.set_mode(ax, "displacement")
+    yield from ps.snapshot("end")
+
+
+def step_ramp_plan(p: StepRampParameters):
+    """The SOP's set-up (warm-up, fixture, pre-load, control parameters and the VL hard
+    stop), then a force step and a ramp at the SOP's rate, composed from the same
+    sub-plans; ends holding the pose (no return: the excitation is a tuning probe).
+    The ramp runs only when the step completed (the plan receives its outcome)."""
+    spec = SETUP_SPECS[p.setup]
+    yield from warm_up()
+    yield from fixture_setup(spec, p.sample)
+    yield from pre_load(p.preload_n, p.gains)
+    yield from control_parameters(spec, [vl_hard_stop(p.stop_mm * 1e-3)])
+    res = yield from force_step(p.step_n)
+    if res.completed:
+        res = yield from ramp(p.step_n, p.end_n, 1.0 / p.ramp_s)
+    if res.status != "unload":
+        yield from hold_pose()
+    else:
+        yield from return_to_start()
+
+
+def step_ramp(setup: str, step_n: float = STEP_N, ramp_s: float = RAMP_S, preload_n: float = 10.0,
+              stop_mm: float = 9.0, gains=None, sample: str | None = None) -> Plan:
+    """The short standard excitation as a re-iterable Plan (parameters checked here)."""
+    sid = sample or sample_id()
+    p = StepRampParameters(setup, step_n, ramp_s, preload_n=preload_n, stop_mm=stop_mm,
+                           gains=gains, sample=sid)
+    check_parameters(setup, p.peak_n, preload_n, p.cycle_hz, stop_mm, sid)
+    for name, v, lo, hi in (("step_n", step_n, preload_n, CAPACITY[2]),
+                            ("ramp_s", ramp_s, 0.0, 1.0 / p.cycle_hz)):
+        if not isinstance(v, (int, float)) or not math.isfinite(v) or not lo < v <= hi:
+            raise PlanError(name, v, f"a number in ({lo:g}, {hi:g}]")
+    if p.end_n > CAPACITY[2]:
+        raise PlanError("ramp_s", ramp_s, f"a ramp ending within capacity ({CAPACITY[2]:g} N; "
+                        f"{p.end_n:g} N)")
+    return Plan(f"{setup}-step-ramp", step_ramp_plan, p)

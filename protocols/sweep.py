@@ -1,7 +1,9 @@
-"""Gain sweeps: a grid of gain sets for one axis, each run as the full SOP, scored.
+"""Gain sweeps: a grid of gain sets for one axis, each run as the full SOP (or the short
+standard excitation: a force step and a ramp at the SOP's rate), scored.
 
 A sweep varies kp, ki and/or kd of one axis's controller in the set-up's control
-mode (FC: force on every axis; BSJ: force on VL). Each point is a full SOP run
+mode (FC: force on every axis; BSJ: force on VL). Each point is a full SOP run, or
+with `excitation="step-ramp"` the short excitation (protocols/plans.py `step_ramp`),
 (protocols/tuning_runs.py `scored_run`) on the chosen specimen, scored on VL
 tracking, overshoot, settling, the largest off-axis loads against the maintainer's
 bounds (source-study section 1), stability (the rig's oscillation detector) and
@@ -103,6 +105,7 @@ class SweepSpec:
     start_table: list = field(default_factory=list)   # (2, 6, NGAIN) of the start set
     start_name: str = ""
     speedup: float = 1.0
+    excitation: str = "sop"          # "sop" | "step-ramp" (protocols/tuning_runs.py)
 
     @property
     def mode(self) -> str:
@@ -127,9 +130,12 @@ class SweepSpec:
 
 def make_spec(setup: str, axis: str, ranges: dict[str, str], specimen: str = "winkler",
               material: str = "CF-Issa", start: GainSet | None = None,
-              speedup: float = 1.0) -> SweepSpec:
+              speedup: float = 1.0, excitation: str = "sop") -> SweepSpec:
     """Validate the CLI's ranges ({"kp": "A:B:N", ...}) into a SweepSpec."""
+    from protocols.tuning_runs import EXCITATIONS
     from rig.axes import AXES, axis_index
+    if excitation not in EXCITATIONS:
+        raise SweepError("--excitation", excitation, " | ".join(EXCITATIONS))
     try:
         ax = AXES[axis_index(axis)]
     except ValueError:
@@ -145,7 +151,8 @@ def make_spec(setup: str, axis: str, ranges: dict[str, str], specimen: str = "wi
     n = math.prod(len(v) for v in grids.values())
     if n > MAX_POINTS:
         raise SweepError("--kp/--ki/--kd", n, f"at most {MAX_POINTS} points in all")
-    return SweepSpec(setup, ax, specimen, material, grids, gs.table.tolist(), gs.name, speedup)
+    return SweepSpec(setup, ax, specimen, material, grids, gs.table.tolist(), gs.name, speedup,
+                     excitation)
 
 
 def evaluate_point(job: tuple) -> dict:
@@ -154,7 +161,8 @@ def evaluate_point(job: tuple) -> dict:
     from protocols.tuning_runs import scored_run
     spec, point, stiffness, servo = job
     gs = spec.gains_for(point)
-    score = scored_run(spec.setup, spec.specimen, spec.material, gs, spec.speedup)
+    score = scored_run(spec.setup, spec.specimen, spec.material, gs, spec.speedup,
+                       excitation=spec.excitation)
     lin = analyse_loop(axis_loop(gs, spec.mode, spec.axis, stiffness, servo))
     row = dict(point)
     row.update(score.to_dict())

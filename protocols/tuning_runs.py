@@ -22,7 +22,7 @@ from controllers.errors import ConfigError
 from controllers.gains import G_B, G_FF, G_KAW, G_KD, G_KI, G_KP, G_OUT, G_RATE, GainSet
 from controllers.loop_model import ServoModel
 from protocols import plan_stubs as ps
-from protocols.analysis import Collector
+from protocols.analysis import LOADED_ROLES, Collector, offaxis_max
 from protocols.run_engine import COLUMNS
 from protocols.sop import run_sop
 from rig.axes import AXES, CAPACITY, axis_index
@@ -33,6 +33,8 @@ OFFAXIS_BOUNDS = {"fx_n": 1.4, "fy_n": 1.4, "mx_nm": 0.2, "my_nm": 0.2, "mz_nm":
 #: VL within this band (N) of the peak counts as settled (the SOP's peak-hold band).
 SETTLE_BAND_N = 2.0
 SETUPS = ("fc", "bsj")
+#: What a scored run runs: the full SOP or the short standard excitation.
+EXCITATIONS = ("sop", "step-ramp")
 _I = {name: i for i, name in enumerate(COLUMNS)}
 
 
@@ -122,32 +124,82 @@ class RunScore:
 
 
 def scored_run(setup: str, specimen: str, material: str, gains: GainSet, speedup: float = 1.0,
-               peak_n: float = 4000.0) -> RunScore:
-    """One full SOP run with `gains`, scored on tracking, step, off-axis loads, stability."""
+               peak_n: float = 4000.0, excitation: str = "sop") -> RunScore:
+    """One run with `gains`, scored on tracking, step, off-axis loads, stability.
+
+    `excitation` "sop": the full SOP; tracking over its ramp, overshoot (% of the
+    peak) over ramp and peak hold, settling from the end of the ramp. "step-ramp":
+    the short standard excitation (protocols/plans.py `step_ramp`, `peak_n` unused);
+    tracking over its ramp, overshoot (% of the step) and settling from the step's
+    start over the step hold. Off-axis loads over the SOP's ramp and peak hold, or
+    over the excitation's ramp (the bounds are the quasi-static loading's)."""
+    if excitation not in EXCITATIONS:
+        raise TuneError("--excitation", excitation, " | ".join(EXCITATIONS))
     col = Collector()
-    s = run_sop(setup, specimen=specimen, material=material, gains=gains, speedup=speedup,
-                peak_n=peak_n, subscribers=(col,), trackers=False)
-    ramp = col.recorded(("ramp",))
-    hold = col.recorded(("peak",))
+    if excitation == "sop":
+        s = run_sop(setup, specimen=specimen, material=material, gains=gains, speedup=speedup,
+                    peak_n=peak_n, subscribers=(col,), trackers=False)
+        ramp, hold = col.recorded(("ramp",)), col.recorded(("peak",))
+        t0 = ramp[-1, _I["time_s"]] if len(ramp) else (hold[0, _I["time_s"]] if len(hold) else 0.0)
+        step = _StepResponse(np.vstack([ramp, hold]), hold, peak_n, peak_n, t0)
+        return _score(col, ramp, step, s["exit_status"], float(s["wall_s"]), LOADED_ROLES)
+    from protocols.plans import step_ramp
+    from protocols.run_engine import RunEngine
+    from rig.commands import RigCommands
+    starts: dict = {}
+
+    def mark(name, doc):
+        if name == "step":
+            starts.setdefault(doc["name"], doc["rig_time_s"])
+
+    rig = RigCommands.create(setup=setup, specimen=specimen, material=material, gains=gains,
+                             speedup=speedup)
+    engine = RunEngine(rig, [col, mark])
+    plan = step_ramp(setup)
+    p = plan.parameters
+    engine.run(plan, {"plan": plan.name, "sample_id": p.sample, "specimen_name": specimen})
+    held = col.recorded(("step",))
+    step = _StepResponse(held, held, p.step_n, p.step_n - p.preload_n,
+                         starts.get("force step", 0.0))
+    # the off-axis bounds are the quasi-static loading's (the SOP's ramp): the step is a
+    # probe of the VL loop, so off-axis loads count over the ramp only
+    return _score(col, col.recorded(("ramp",)), step, str(engine.exit_status), engine.wall_s,
+                  ("ramp",))
+
+
+@dataclass(frozen=True)
+class _StepResponse:
+    """What overshoot and settling are read from: `over` rows (the peak within), `hold`
+    rows (settled when VL stays within SETTLE_BAND_N of `target_n` to their end),
+    overshoot in % of `scale_n`, settling counted from rig time `t0_s`."""
+    over: np.ndarray
+    hold: np.ndarray
+    target_n: float
+    scale_n: float
+    t0_s: float
+
+
+def _score(col: Collector, ramp: np.ndarray, step: _StepResponse, exit_status: str,
+           wall_s: float, loaded_roles) -> RunScore:
     rms = mx = over = settle = math.nan
+    vl, t_col = _I["load_Fz_n"], _I["time_s"]
     if len(ramp):
-        err = ramp[:, _I["setpoint_SI"]] - ramp[:, _I["load_Fz_n"]]
+        err = ramp[:, _I["setpoint_SI"]] - ramp[:, vl]
         rms, mx = float(np.sqrt(np.mean(err ** 2))), float(np.max(np.abs(err)))
-        both = np.vstack([ramp, hold]) if len(hold) else ramp
-        over = max(0.0, 100.0 * (float(both[:, _I["load_Fz_n"]].max()) - peak_n) / peak_n)
-    if len(hold):
-        out = np.nonzero(np.abs(hold[:, _I["load_Fz_n"]] - peak_n) > SETTLE_BAND_N)[0]
-        t = hold[:, _I["time_s"]]
-        t0 = ramp[-1, _I["time_s"]] if len(ramp) else t[0]
+    if len(step.over):
+        over = max(0.0, 100.0 * (float(step.over[:, vl].max()) - step.target_n) / step.scale_n)
+    if len(step.hold):
+        out = np.nonzero(np.abs(step.hold[:, vl] - step.target_n) > SETTLE_BAND_N)[0]
+        t = step.hold[:, t_col]
         settle = 0.0 if len(out) == 0 else (math.inf if out[-1] == len(t) - 1
-                                             else float(t[out[-1] + 1] - t0))
-    names = [e["name"] for e in s["events"]]
-    off = s["offaxis_max"]
+                                             else float(t[out[-1] + 1] - step.t0_s))
+    names = [e["name"] for e in col.events]
+    off = offaxis_max(col.recorded(loaded_roles))
     ok = all(math.isfinite(off[k]) and off[k] <= OFFAXIS_BOUNDS[k] for k in OFFAXIS_BOUNDS)
-    return RunScore(exit_status=s["exit_status"], events=";".join(names),
+    return RunScore(exit_status=exit_status, events=";".join(names),
                     stable="unstable" not in names, vl_rms_error_n=rms, vl_max_error_n=mx,
                     overshoot_pct=over, settling_s=settle, offaxis_ok=bool(ok),
-                    wall_s=float(s["wall_s"]), **{k: float(off[k]) for k in OFFAXIS_BOUNDS})
+                    wall_s=float(wall_s), **{k: float(off[k]) for k in OFFAXIS_BOUNDS})
 
 
 # --------------------------------------------------------------------------- relay
