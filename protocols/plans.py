@@ -169,12 +169,17 @@ def ramp(preload_n: float, peak_n: float, cycle_hz: float):
                                                                       cycle_hz)}))
 
 
+def vl_held(name: str, role: str, level_n: float, settle, settle_max_s: float, label: str):
+    """VL's setpoint at `level_n` until VL settles, then snapshot `label`; answers the
+    segment's outcome."""
+    res = yield from ps.segment(name, role, {"SI": hold(level_n)}, settle, settle_max_s)
+    yield from ps.snapshot(label)
+    return res
+
+
 def peak_hold(peak_n: float):
     """Hold the peak until VL settles (ours, see the module docstring), then snapshot."""
-    res = yield from ps.segment("peak hold", "peak", {"SI": hold(peak_n)}, PEAK_SETTLE,
-                                SETTLE_MAX_S)
-    yield from ps.snapshot("peak")
-    return res
+    return (yield from vl_held("peak hold", "peak", peak_n, PEAK_SETTLE, SETTLE_MAX_S, "peak"))
 
 
 def return_to_start():
@@ -188,16 +193,22 @@ def return_to_start():
     return res
 
 
+def set_up(spec: SetupSpec, sid: str, preload_n: float, gains, monitors):
+    """SOP 1-5 and 9-10: warm-up, fixture and specimen, pre-load and reference, the
+    set-up's control parameters and `monitors`; what every loading plan starts with."""
+    yield from warm_up()
+    yield from fixture_setup(spec, sid)
+    yield from pre_load(preload_n, gains)
+    yield from control_parameters(spec, monitors)
+
+
 def sop_plan(p: SopParameters):
     """The SOP composed from the shared sub-plans; the set-up enters only as data.
 
     When an `unload` monitor ends the ramp (the plan receives that outcome) the peak
     hold is skipped and the rig returns to start."""
-    spec = SETUP_SPECS[p.setup]
-    yield from warm_up()
-    yield from fixture_setup(spec, p.sample)
-    yield from pre_load(p.preload_n, p.gains)
-    yield from control_parameters(spec, [vl_hard_stop(p.stop_mm * 1e-3), *p.extra_monitors])
+    yield from set_up(SETUP_SPECS[p.setup], p.sample, p.preload_n, p.gains,
+                      [vl_hard_stop(p.stop_mm * 1e-3), *p.extra_monitors])
     res = yield from ramp(p.preload_n, p.peak_n, p.cycle_hz)
     if res.completed:
         yield from peak_hold(p.peak_n)
@@ -267,10 +278,8 @@ def force_step(step_n: float):
     Answers the segment's outcome."""
     yield from ps.step("force step", "tune", f"VL force step to {step_n:g} N, held until it "
                                              "settles")
-    res = yield from ps.segment("force step", "step", {"SI": hold(step_n)}, STEP_SETTLE,
-                                STEP_SETTLE_MAX_S)
-    yield from ps.snapshot("step")
-    return res
+    return (yield from vl_held("force step", "step", step_n, STEP_SETTLE, STEP_SETTLE_MAX_S,
+                               "step"))
 
 
 def hold_pose():
@@ -286,11 +295,8 @@ def step_ramp_plan(p: StepRampParameters):
     stop), then a force step and a ramp at the SOP's rate, composed from the same
     sub-plans; ends holding the pose (no return: the excitation is a tuning probe).
     The ramp runs only when the step completed (the plan receives its outcome)."""
-    spec = SETUP_SPECS[p.setup]
-    yield from warm_up()
-    yield from fixture_setup(spec, p.sample)
-    yield from pre_load(p.preload_n, p.gains)
-    yield from control_parameters(spec, [vl_hard_stop(p.stop_mm * 1e-3)])
+    yield from set_up(SETUP_SPECS[p.setup], p.sample, p.preload_n, p.gains,
+                      [vl_hard_stop(p.stop_mm * 1e-3)])
     res = yield from force_step(p.step_n)
     if res.completed:
         res = yield from ramp(p.step_n, p.end_n, 1.0 / p.ramp_s)
