@@ -76,8 +76,8 @@ class SopSession:
         if self.state in ("none", "done"):
             self._open()
         # a pause that has taken effect would stop the single step at once; the
-        # runner clears it only in resume(), which runs on to the end
-        self.engine._pause = False
+        # runner clears it itself only in resume(), which runs on to the end
+        self.engine.clear_pause()
         self.engine.step()
 
     def run(self) -> None:

@@ -30,6 +30,7 @@ def register(sub) -> None:
     p.add_argument("--resolution", type=int, default=8,
                    help="SPH particles per cube edge (default 8, the shipped sets' resolution)")
     p.add_argument("--out", required=True, metavar="FILE.toml", help="calibration file to write")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="probe-result cache (default: the package's solver/calibration_data)")
     p.add_argument("--rerun", action="store_true", help="run every probe even if cached")
@@ -55,14 +56,14 @@ def _calibrate(args) -> int:
     lo, hi = RESOLUTION_RANGE
     if not lo <= args.resolution <= hi:
         return _bad("--resolution", args.resolution, f"an integer in [{lo}, {hi}] particles per edge")
-    out = Path(args.out)
-    if out.suffix != ".toml" or out.is_dir() or not out.parent.is_dir():
-        return _bad("--out", args.out, "a FILE.toml in an existing directory")
+    from protocols.outputs import check_file, prepare
+    out = check_file("--out", args.out, args.overwrite, suffixes=(".toml",))
     cache = Path(args.cache) if args.cache else cp.DATA_DIR
     if args.cache and not cache.is_dir():
         return _bad("--cache", args.cache, "an existing directory")
     if args.cached_only and args.rerun:
         return _bad("--cached-only", True, "not with --rerun")
+    prepare(out)
     results = {}
     todo = []
     for spec in cp.PROBES:

@@ -18,6 +18,7 @@ import signal
 import sys
 from pathlib import Path
 
+from protocols.progress import Progress
 from protocols.tuning_runs import EXCITATIONS
 from solver.factory import SPECIMENS
 from solver.materials import FOAM_FAMILIES
@@ -46,6 +47,8 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, metavar="FILE.h5",
                    help="result table (HDF5, written as points finish; CSV beside it)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing --out (a new sweep), --plot and --best-gains files")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="heat map of the objective")
     p.add_argument("--best-gains", default=None, metavar="FILE.toml",
                    help="write the best point's gains (the swept axis) as a gains file")
@@ -54,27 +57,10 @@ def register(sub) -> None:
     p.set_defaults(func=_sweep)
 
 
-def _check_file(path, flag: str, suffixes: tuple) -> None:
-    from protocols.sweep import SweepError
-    if path is None:
-        return
-    p = Path(path)
-    if p.suffix.lower() not in suffixes or not p.parent.resolve().is_dir():
-        raise SweepError(flag, path, f"a {' or '.join(suffixes)} file in an existing folder")
-
-
-def _progress(done: int, total: int, elapsed: float) -> None:
-    left = elapsed / done * (total - done) if done else math.nan
-    sys.stderr.write(f"\rsweep: {done}/{total} points ({100 * done / total:.0f} %), "
-                     f"{elapsed:.1f} s, ~{left:.0f} s left ")
-    sys.stderr.flush()
-    if done == total:
-        sys.stderr.write("\n")
-
-
 def _sweep(args) -> int:
     from controllers import gains as gainsets
     from protocols.executor import check_scheduler, check_workers
+    from protocols.outputs import check_file, prepare
     from protocols.sweep import SweepError, make_spec, run_sweep
     from protocols.sweep_table import write_csv
 
@@ -89,17 +75,22 @@ def _sweep(args) -> int:
         raise SweepError("--speedup", args.speedup, "0.1 to 1000")
     if args.resume and args.out is None:
         raise SweepError("--resume", True, "with --out FILE.h5 (the sweep to continue)")
-    _check_file(args.out, "--out", (".h5", ".hdf5"))
-    _check_file(args.plot, "--plot", (".png",))
-    _check_file(args.best_gains, "--best-gains", (".toml",))
+    outs = [(flag, path, suffixes, resume) for flag, path, suffixes, resume in (
+        ("--out", args.out, (".h5", ".hdf5"), args.resume), ("--plot", args.plot, (".png",), None),
+        ("--best-gains", args.best_gains, (".toml",), None)) if path is not None]
+    for flag, path, suffixes, resume in outs:
+        check_file(flag, path, args.overwrite, suffixes=suffixes, resume=resume)
     start = gainsets.load(args.gains)
     spec = make_spec(args.setup, args.axis, ranges, args.specimen, args.material, start,
                      args.speedup, args.excitation)
-    show = not args.quiet and sys.stderr.isatty()
+    for _, path, _, _ in outs:
+        prepare(path)
     old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    bar = Progress(total=len(spec.points()), unit="points", label="sweep", quiet=args.quiet)
     try:
-        res = run_sweep(spec, workers, args.scheduler, args.out, args.resume,
-                        _progress if show else None)
+        with bar:
+            res = run_sweep(spec, workers, args.scheduler, args.out, args.resume,
+                            lambda done, total, elapsed: bar.update(done), args.overwrite)
     except KeyboardInterrupt:
         where = f"kept in {args.out}; --resume continues" if args.out else "not kept (no --out)"
         print(f"vivo-bench sweep: interrupted; the finished points are {where}", file=sys.stderr)

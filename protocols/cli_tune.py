@@ -25,6 +25,7 @@ def _common(p) -> None:
     p.add_argument("--specimen", default="winkler", choices=SPECIMENS)
     p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
 
 
 def register(sub) -> None:
@@ -55,13 +56,16 @@ def register(sub) -> None:
 def _margins(args) -> int:
     from controllers import gains as gainsets
     from controllers.analysis import analyse_loop, axis_loop
+    from protocols.outputs import prepare
     from protocols.tuning_runs import axis_mode, check_force, operating_point
     from rig.axes import AXES, axis_index
     ax = AXES[axis_index(args.axis)]
     if args.at_force_n is not None:
         check_force(args.at_force_n)
-    _check_out(args.bode, "--bode", ".png")
+    bode_path = _check_out(args.bode, "--bode", ".png", args.overwrite)
     gs = gainsets.load(args.gains)
+    if bode_path is not None:
+        prepare(bode_path)
     mode = axis_mode(args.setup, ax)
     op = operating_point(args.setup, args.specimen, args.material, gs, args.at_force_n)
     k = op.axis_stiffness(ax)
@@ -91,22 +95,23 @@ def _margins_text(d: dict) -> str:
     return "\n".join(lines)
 
 
-def _check_out(path, flag: str, suffix: str) -> None:
-    from protocols.tuning_runs import TuneError
-    if path is None:
-        return
-    p = Path(path)
-    if p.suffix.lower() != suffix or not p.parent.resolve().is_dir():
-        raise TuneError(flag, path, f"a {suffix} file in an existing folder")
+def _check_out(path, flag: str, suffix: str, overwrite: bool):
+    """The output rule (protocols/outputs.py), checked before the runs; returns the
+    path or None (its folder is made with outputs.prepare once every input passed)."""
+    from protocols.outputs import check_file
+    return None if path is None else check_file(flag, path, overwrite, suffixes=(suffix,))
 
 
 def _auto(args) -> int:
     from controllers import gains as gainsets
     from protocols.autotune import auto_tune, tuned_toml
+    from protocols.outputs import prepare
     from protocols.tuning_runs import check_force
     check_force(args.at_force_n)
-    _check_out(args.out, "--out", ".toml")
+    out_path = _check_out(args.out, "--out", ".toml", args.overwrite)
     start = gainsets.load(args.gains)
+    if out_path is not None:
+        prepare(out_path)
     res = auto_tune(args.setup, args.axis, args.pm_deg, args.specimen, args.material, start,
                     args.at_force_n, verify=not args.no_verify)
     if args.out:

@@ -7,7 +7,8 @@ Checked before any work starts, so a run never fails half-way on its output:
 - a missing parent folder is created, and the command says so on stderr
   (never silently);
 - a folder output (e.g. `compare --out DIR`) may exist; the files that will be
-  written inside it are each checked by the same rule.
+  written inside it are each checked by the same rule;
+- a resumable output (`sweep --out` with `--resume`) must exist, to be continued.
 
 Errors are `OutputError` (a ValueError: the CLI prints one line, exit status 2)
 naming the flag, the path and what is allowed.
@@ -24,15 +25,29 @@ class OutputError(RigError):
     """An output path refused before any work (flag, path, allowed)."""
 
 
-def check_file(flag: str, path, overwrite: bool = False, *, suffixes=None) -> Path:
-    """Validate an output file path for `flag`; returns it as a Path (not created)."""
+def check_file(flag: str, path, overwrite: bool = False, *, suffixes=None,
+               resume: bool | None = None) -> Path:
+    """Validate an output file path for `flag`; returns it as a Path (not created).
+
+    `resume` is for an output a command can continue (a sweep's table): True means
+    it is to be continued, so it must exist already (the one exception to the rule:
+    no --overwrite needed, and --overwrite is refused); False (resumable, starting
+    afresh) names --resume as the other way past an existing file; None (default) is
+    an ordinary output."""
     p = Path(path)
     if p.is_dir():
         raise OutputError(flag, str(p), "a file path (this is a folder)")
     if suffixes and p.suffix.lower() not in suffixes:
         raise OutputError(flag, str(p), "a file name ending in " + " | ".join(suffixes))
+    if resume:
+        if overwrite:
+            raise OutputError("--overwrite", True, "not with --resume (which continues the file)")
+        if not p.is_file():
+            raise OutputError("--resume", str(p), f"an existing {flag} file to continue")
+        return p
     if p.exists() and not overwrite:
-        raise OutputError(flag, str(p), "a path that does not exist yet (or add --overwrite)")
+        more = ", or --resume to continue it" if resume is False else ""
+        raise OutputError(flag, str(p), f"a path that does not exist yet (or add --overwrite{more})")
     if p.parent.exists() and not p.parent.is_dir():
         raise OutputError(flag, str(p), f"a path whose parent {p.parent} is a folder")
     return p

@@ -27,7 +27,7 @@ be wrong, not before earlier ones).
 
 Control: `run()` to the end; `step()` one SOP step at a time; `pause()` (from a
 subscriber or another thread) stops at the next step boundary, `resume()` goes on;
-`abort(reason)` and `interrupt(reason)` (what the SIGINT / SIGTERM handlers of
+`clear_pause()` withdraws a request; `abort(reason)` and `interrupt(reason)` (what the SIGINT / SIGTERM handlers of
 `interrupt_on_signals` call) end the running segment at its next data chunk; the
 thread running it then holds the rig (every axis in displacement control at its
 present pose) and stops with status "aborted" or "interrupted" (at once when nothing
@@ -220,6 +220,11 @@ class RunEngine:
 
     def pause(self) -> None:
         self._pause = True
+
+    def clear_pause(self) -> None:
+        """Withdraw a pause request (one that has taken effect would also stop the next
+        single `step()` at its first boundary; `resume()` clears it itself)."""
+        self._pause = False
 
     def resume(self) -> str:
         """Run until the end, a pause request or a stop; returns the state."""

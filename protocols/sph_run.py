@@ -49,7 +49,7 @@ class SphRunHooks:
 
     def __call__(self, engine) -> None:
         self.engine = engine
-        self.foam = engine.rig.m.specimen.foam
+        self.foam = engine.rig.specimen_foam()
         setup = engine.rig.setup.upper()
         self.bar = Progress(self.peak_n, "N", f"{setup} SPH", quiet=self.quiet)
         self.top = 0.0

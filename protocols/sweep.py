@@ -198,15 +198,16 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec, workers: int = 2, scheduler: str | None = None,
               out: str | Path | None = None, resume: bool = False, progress=None,
-              retries: int = 1) -> SweepResult:
+              overwrite: bool = False, retries: int = 1) -> SweepResult:
     """Run every point of `spec` not already in `out` (with `resume`), storing each row
-    in `out` as it finishes; `progress(done, total, elapsed_s)` after each point."""
+    in `out` as it finishes (a new `out` may replace a file with `overwrite`);
+    `progress(done, total, elapsed_s)` after each point."""
     from protocols.executor import run_tasks
     from protocols.sweep_table import SweepTable
     from protocols.tuning_runs import operating_point
     t0 = time.perf_counter()
     points = spec.points()
-    table = SweepTable(out, spec, resume) if out is not None else None
+    table = SweepTable(out, spec, resume, overwrite) if out is not None else None
     rows = dict(table.rows()) if table is not None else {}
     resumed = len(rows)
     todo = [(i, p) for i, p in enumerate(points) if i not in rows]

@@ -23,25 +23,22 @@ _BOOL = ("stable", "offaxis_ok", "feasible")
 
 
 class SweepTable:
-    def __init__(self, path, spec: SweepSpec, resume: bool = False):
-        self.path = Path(path)
+    def __init__(self, path, spec: SweepSpec, resume: bool = False, overwrite: bool = False):
+        """The table at `path`: continued (`resume`), or new (an existing file only with
+        `overwrite`); the output rule of protocols/outputs.py, checked here as well so
+        the Python API keeps it."""
+        from protocols.outputs import check_file, prepare
+        self.path = prepare(check_file("--out", path, overwrite, suffixes=(".h5", ".hdf5"),
+                                       resume=resume))
         self.cols = columns(spec)
         fp = spec.fingerprint()
-        if self.path.suffix.lower() not in (".h5", ".hdf5"):
-            raise SweepError("--out", str(path), "a .h5 file")
-        if not self.path.parent.resolve().is_dir():
-            raise SweepError("--out", str(path), "a file in an existing folder")
         if resume:
-            if not self.path.exists():
-                raise SweepError("--resume", str(path), "an existing sweep file to continue")
             self.f = h5py.File(self.path, "a")
             if self.f.attrs.get("spec") != fp:
                 self.f.close()
                 raise SweepError("--resume", str(path), "a file of the same sweep (set-up, axis, "
                                  "specimen, ranges and start gains)")
         else:
-            if self.path.exists():
-                raise SweepError("--out", str(path), "a new file (or --resume to continue it)")
             self.f = h5py.File(self.path, "w")
             self.f.attrs["spec"] = fp
             self.f.attrs["created_by"] = "vivo-bench sweep"

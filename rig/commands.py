@@ -316,6 +316,11 @@ class RigCommands:
         specimen's particles, sph_steps, resolves, max_ke_ratio; {} for others)."""
         return self.m.specimen.run_info()
 
+    def specimen_foam(self):
+        """The mounted specimen's foam model (solver/specimen.py `Specimen.foam`), for a
+        front-end that follows the model's own work (e.g. the SPH foam's re-solves)."""
+        return self.m.specimen.foam
+
     def specimen_tangent(self) -> np.ndarray:
         """The mounted specimen's 6x6 tangent stiffness at its committed state (N/m,
         N/rad, N.m/m, N.m/rad; rig axis order), through the Specimen interface."""

@@ -69,3 +69,16 @@ def test_tune_margins_json_keys_and_bode(tmp_path, cli):
 def test_tune_bad_input_exits_2_naming_the_flag(args, flag, cli):
     r = cli("tune", *args)
     assert r.returncode == 2 and flag in r.stderr, r.stderr
+
+
+def test_tune_outputs_follow_the_output_rule_before_any_run(tmp_path, cli):
+    """protocols/outputs.py: an existing file needs --overwrite, a folder is no file;
+    both refused (exit 2, the flag named) before any SOP runs."""
+    old = tmp_path / "g.toml"
+    old.write_text("# an earlier result\n")
+    base = ["tune", "auto", "--setup", "fc", "--axis", "SI", "--specimen", "linear"]
+    r = cli(*base, "--out", str(old))
+    assert r.returncode == 2 and "--out" in r.stderr and "--overwrite" in r.stderr
+    assert old.read_text() == "# an earlier result\n"
+    r = cli("tune", "margins", "--setup", "fc", "--axis", "SI", "--bode", str(tmp_path))
+    assert r.returncode == 2 and "--bode" in r.stderr and "folder" in r.stderr

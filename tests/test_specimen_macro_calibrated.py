@@ -126,7 +126,7 @@ def test_calibrate_requires_from_sph(tmp_path):
 
 
 @pytest.mark.parametrize("args, flag", [(["--resolution", "2"], "--resolution"),
-                                        (["--out", "/nonexistent/dir/r.toml"], "--out"),
+                                        (["--out", "."], "--out"),      # a folder
                                         (["--out", "r.txt"], "--out")])
 def test_calibrate_bad_flags(tmp_path, args, flag):
     base = ["calibrate", "--from-sph", "--out", str(tmp_path / "r.toml")]

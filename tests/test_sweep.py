@@ -89,7 +89,7 @@ def test_a_dying_worker_is_retried_and_a_hopeless_task_reported(tmp_path):
 
 
 def test_cli_sweep_interrupt_resume_and_best_gains_in_run(tmp_path, capsys):
-    out, best, png = tmp_path / "s.h5", tmp_path / "best.toml", tmp_path / "s.png"
+    out, best, png = tmp_path / "s.h5", tmp_path / "best.toml", tmp_path / "figs" / "s.png"
     spec = make_spec("fc", "SI", {"ki": "0.5x:2x:3"}, **FAST)
 
     def stop_after_first(done, total, elapsed):
@@ -102,8 +102,14 @@ def test_cli_sweep_interrupt_resume_and_best_gains_in_run(tmp_path, capsys):
     args = ["sweep", "--setup", "fc", "--axis", "SI", "--ki", "0.5x:2x:3", "--specimen",
             "linear", "--speedup", "100", "--out", str(out), "--json"]
     assert main(args) == 2 and "--resume" in capsys.readouterr().err    # file exists
+    assert main(args + ["--resume", "--overwrite"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(args[:-2] + [str(tmp_path / "none.h5"), "--json", "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err                         # nothing to continue
     rc = main(args + ["--resume", "--workers", "1", "--best-gains", str(best), "--plot", str(png)])
-    d = json.loads(capsys.readouterr().out)
+    io = capsys.readouterr()
+    assert f"created folder {png.parent}" in io.err      # the output rule: said, not silent
+    d = json.loads(io.out)
     assert rc == 0 and d["points"] == 3 and d["resumed"] == 1 and d["table"] == str(out)
     assert {"points", "best", "wall_s", "table"} <= set(d)
     assert d["best"]["gains"]["ki"] == pytest.approx(2 * SHIPPED_KI)
