@@ -32,6 +32,9 @@ from rig.waveform import move
 OFFAXIS_BOUNDS = {"fx_n": 1.4, "fy_n": 1.4, "mx_nm": 0.2, "my_nm": 0.2, "mz_nm": 0.05}
 #: VL within this band (N) of the peak counts as settled (the SOP's peak-hold band).
 SETTLE_BAND_N = 2.0
+#: The pose direction of the SOP's loading path (signs, rig axis order): VL
+#: compression moves the SI axis down (negative); the others hold zero load.
+VL_LOADING = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
 SETUPS = ("fc", "bsj")
 #: What a scored run runs: the full SOP or the short standard excitation.
 EXCITATIONS = ("sop", "step-ramp")
@@ -86,7 +89,9 @@ def operating_point(setup: str = "fc", specimen: str = "winkler", material: str 
     def take(name, doc):
         if name == "snapshot" and doc["label"] == label and "K" not in got:
             rig = holder["engine"].rig
-            got["K"] = rig.specimen_tangent()
+            # on the SOP's loading path (VL compressing: the SI pose moving down), the
+            # loading branch of the tangent is the one the loop sees
+            got["K"] = rig.specimen_tangent(loading=VL_LOADING)
             got["force"] = float(rig.status()["load"]["SI"])
             got["servo"] = rig.servo_model()
 

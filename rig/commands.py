@@ -26,7 +26,7 @@ from rig.errors import RigError
 from rig.event_monitor import Monitor
 from rig.fixtures import coupling
 from rig.machine import Machine, SegmentResult
-from rig.layout import AX_VLIG
+from rig.layout import AX_VLIG, AX_X
 from rig.tick_loop import SETTLE_ALL
 from rig.waveform import Waveform, move
 from solver.factory import make as make_specimen
@@ -301,7 +301,7 @@ class RigCommands:
         (default: the rig's) against the specimen's present tangent stiffness: the
         one place a front-end asks whether a gain set is stable."""
         from controllers.analysis import analyse
-        k = np.abs(np.diag(self.m.specimen.tangent()))
+        k = np.abs(np.diag(self.specimen_tangent()))
         return analyse(gains or self.m.gains, k, self.servo_model())
 
     def specimen_snapshot(self) -> dict:
@@ -321,10 +321,13 @@ class RigCommands:
         front-end that follows the model's own work (e.g. the SPH foam's re-solves)."""
         return self.m.specimen.foam
 
-    def specimen_tangent(self) -> np.ndarray:
-        """The mounted specimen's 6x6 tangent stiffness at its committed state (N/m,
-        N/rad, N.m/m, N.m/rad; rig axis order), through the Specimen interface."""
-        return np.asarray(self.m.specimen.tangent(), dtype=float)
+    def specimen_tangent(self, loading=None) -> np.ndarray:
+        """The mounted specimen's 6x6 tangent stiffness at its committed state and the
+        rig's present pose (N/m, N/rad, N.m/m, N.m/rad; rig axis order), through the
+        Specimen interface; `loading` (6 signs) takes the loading branch along the
+        axes a loading path is moving (Specimen.tangent)."""
+        return np.asarray(self.m.specimen.tangent(pose=self.m.ax[:, AX_X].copy(),
+                                                  loading=loading), dtype=float)
 
     def servo_model(self):
         """The axes' position-drive model (natural frequency, damping, tick) for loop

@@ -138,21 +138,40 @@ class Specimen:
         if hasattr(self.foam, "resolve"):
             self.foam.resolve(self.foam_block(), self.arrays[S_CAGE:S_CAGE + 6].copy())
 
-    def tangent(self, step: float = 1e-7) -> np.ndarray:
-        """6x6 stiffness -dW/dpose at the committed state (central differences, no commit).
+    def tangent(self, step: float = 1e-7, pose=None, loading=None) -> np.ndarray:
+        """6x6 stiffness -dW/dpose at the committed state (finite differences, no commit).
 
+        `pose` (m, rad): where the state was committed; default the pose of the last
+        `respond`. A rig's tick loop commits through the kernel, not `respond`, so the
+        rig passes its own pose (RigCommands.specimen_tangent).
+        `loading` (6, m or rad, only signs matter): the direction the pose is moving on
+        a loading path; along each nonzero component the difference is one-sided in
+        that direction, the loading branch a loop sees at a yielding state (central
+        differences average it with the stiffer unloading branch there). Zero
+        components and `loading` None: central differences.
         Step 1e-7 (m or rad) is small against any yield strain of the foam columns."""
+        at = self._pose.copy() if pose is None else np.asarray(pose, dtype=np.float64).copy()
+        signs = np.zeros(6) if loading is None else np.sign(np.asarray(loading, dtype=float))
+        if at.shape != (6,) or signs.shape != (6,) or not np.isfinite(at).all():
+            raise SpecimenError("pose/loading", (at.tolist(), signs.tolist()), "six finite numbers")
+
+        def wrench(p):
+            w = np.zeros(6)
+            _respond(self.kind, self.par, self.arrays.copy(), p, w)
+            return w
+
+        w0 = wrench(at) if signs.any() else None
         K = np.zeros((6, 6))
         for j in range(6):
-            cols = []
-            for sgn in (1.0, -1.0):
-                st = self.arrays.copy()
-                p = self._pose.copy()
-                p[j] += sgn * step
-                w = np.zeros(6)
-                _respond(self.kind, self.par, st, p, w)
-                cols.append(w)
-            K[:, j] = -(cols[0] - cols[1]) / (2.0 * step)
+            plus = at.copy()
+            if signs[j] != 0.0:
+                plus[j] += signs[j] * step
+                K[:, j] = -(wrench(plus) - w0) / (signs[j] * step)
+            else:
+                minus = at.copy()
+                plus[j] += step
+                minus[j] -= step
+                K[:, j] = -(wrench(plus) - wrench(minus)) / (2.0 * step)
         return K
 
     def state(self) -> SpecimenState:
