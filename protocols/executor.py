@@ -55,6 +55,27 @@ def check_scheduler(address: str) -> str:
     return address
 
 
+def check_reachable(address: str, timeout_s: float = 5.0) -> str:
+    """A TCP connection to the scheduler's host and port within `timeout_s`, before any
+    work starts (so a sweep with an unreachable cluster fails in seconds, having
+    written nothing); ExecutorError naming --scheduler otherwise. Other protocols
+    (inproc, tls, ucx) are left to the client's own connection timeout."""
+    import socket
+    check_scheduler(address)
+    proto, rest = address.split("://", 1)
+    if proto != "tcp":
+        return address
+    host, _, port = rest.partition(":")
+    t0 = time.perf_counter()
+    try:
+        with socket.create_connection((host, int(port or 8786)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise ExecutorError("--scheduler", address, f"a reachable dask scheduler (no answer "
+                            f"in {time.perf_counter() - t0:.1f} s: {exc})") from None
+    return address
+
+
 def check_workers(workers) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
         raise ExecutorError("--workers", workers, "an integer from 1 to 256")

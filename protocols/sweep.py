@@ -202,10 +202,12 @@ def run_sweep(spec: SweepSpec, workers: int = 2, scheduler: str | None = None,
     """Run every point of `spec` not already in `out` (with `resume`), storing each row
     in `out` as it finishes (a new `out` may replace a file with `overwrite`);
     `progress(done, total, elapsed_s)` after each point."""
-    from protocols.executor import run_tasks
+    from protocols.executor import check_reachable, run_tasks
     from protocols.sweep_table import SweepTable
     from protocols.tuning_runs import operating_point
     t0 = time.perf_counter()
+    if scheduler is not None:
+        check_reachable(scheduler)          # before the table is made or anything runs
     points = spec.points()
     table = SweepTable(out, spec, resume, overwrite) if out is not None else None
     rows = dict(table.rows()) if table is not None else {}

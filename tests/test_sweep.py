@@ -78,6 +78,16 @@ def test_unreachable_scheduler_fails_fast_with_a_named_error():
         run_tasks(square_or_die, [(0, (2, "", ""))], scheduler="localhost:8786")
 
 
+def test_cli_sweep_with_an_unreachable_scheduler_runs_and_writes_nothing(tmp_path, capsys):
+    """The scheduler is tried before the operating point runs or the table is made."""
+    out = tmp_path / "s.h5"
+    t0 = time.perf_counter()
+    rc = main(["sweep", "--setup", "fc", "--axis", "SI", "--ki", "0.5x:2x:2", "--specimen",
+               "linear", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)])
+    assert rc == 2 and "--scheduler" in capsys.readouterr().err
+    assert time.perf_counter() - t0 < 10.0 and not out.exists()
+
+
 def test_a_dying_worker_is_retried_and_a_hopeless_task_reported(tmp_path):
     tasks = [(i, (i, str(tmp_path / f"m{i}"), "once" if i == 1 else "")) for i in range(4)]
     got = {o.key: o for o in run_tasks(square_or_die, tasks, workers=2, retries=1)}
