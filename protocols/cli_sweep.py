@@ -1,7 +1,8 @@
 """`vivo-bench sweep ...`: run a grid of gain sets for one axis as full SOP runs.
 
     vivo-bench sweep --setup fc --axis SI --kp 0.5x:2x:10 [--ki A:B:N] [--kd A:B:N]
-        [--specimen ...] [--workers N | --scheduler tcp://HOST:PORT] [--out FILE.h5]
+        [--specimen ...] [--excitation sop|step-ramp] [--workers N | --scheduler ADDR]
+        [--out FILE.h5]
         [--plot FILE.png] [--best-gains FILE.toml] [--json] [--resume] [--quiet]
 
 JSON keys: points, best (gains and scores, or null when no point is feasible),
@@ -17,6 +18,8 @@ import signal
 import sys
 from pathlib import Path
 
+from protocols.progress import Progress
+from protocols.tuning_runs import EXCITATIONS
 from solver.factory import SPECIMENS
 from solver.materials import FOAM_FAMILIES
 
@@ -32,6 +35,9 @@ def register(sub) -> None:
     p.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     p.add_argument("--gains", default=None, metavar="FILE.toml",
                    help="start gain set: the other gains and the 'x' multiples (default shipped)")
+    p.add_argument("--excitation", default="sop", choices=EXCITATIONS,
+                   help="each point runs the full SOP (default) or the short standard "
+                        "excitation: a 1 kN VL force step, then 20 s of the SOP's ramp")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="SOP waveform speed-up of every run (default 1: the SOP's rate)")
     p.add_argument("--workers", type=int, default=None,
@@ -41,6 +47,8 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, metavar="FILE.h5",
                    help="result table (HDF5, written as points finish; CSV beside it)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace existing --out (a new sweep), --plot and --best-gains files")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="heat map of the objective")
     p.add_argument("--best-gains", default=None, metavar="FILE.toml",
                    help="write the best point's gains (the swept axis) as a gains file")
@@ -49,27 +57,10 @@ def register(sub) -> None:
     p.set_defaults(func=_sweep)
 
 
-def _check_file(path, flag: str, suffixes: tuple) -> None:
-    from protocols.sweep import SweepError
-    if path is None:
-        return
-    p = Path(path)
-    if p.suffix.lower() not in suffixes or not p.parent.resolve().is_dir():
-        raise SweepError(flag, path, f"a {' or '.join(suffixes)} file in an existing folder")
-
-
-def _progress(done: int, total: int, elapsed: float) -> None:
-    left = elapsed / done * (total - done) if done else math.nan
-    sys.stderr.write(f"\rsweep: {done}/{total} points ({100 * done / total:.0f} %), "
-                     f"{elapsed:.1f} s, ~{left:.0f} s left ")
-    sys.stderr.flush()
-    if done == total:
-        sys.stderr.write("\n")
-
-
 def _sweep(args) -> int:
     from controllers import gains as gainsets
     from protocols.executor import check_scheduler, check_workers
+    from protocols.outputs import check_file, prepare
     from protocols.sweep import SweepError, make_spec, run_sweep
     from protocols.sweep_table import write_csv
 
@@ -84,17 +75,22 @@ def _sweep(args) -> int:
         raise SweepError("--speedup", args.speedup, "0.1 to 1000")
     if args.resume and args.out is None:
         raise SweepError("--resume", True, "with --out FILE.h5 (the sweep to continue)")
-    _check_file(args.out, "--out", (".h5", ".hdf5"))
-    _check_file(args.plot, "--plot", (".png",))
-    _check_file(args.best_gains, "--best-gains", (".toml",))
+    outs = [(flag, path, suffixes, resume) for flag, path, suffixes, resume in (
+        ("--out", args.out, (".h5", ".hdf5"), args.resume), ("--plot", args.plot, (".png",), None),
+        ("--best-gains", args.best_gains, (".toml",), None)) if path is not None]
+    for flag, path, suffixes, resume in outs:
+        check_file(flag, path, args.overwrite, suffixes=suffixes, resume=resume)
     start = gainsets.load(args.gains)
     spec = make_spec(args.setup, args.axis, ranges, args.specimen, args.material, start,
-                     args.speedup)
-    show = not args.quiet and sys.stderr.isatty()
+                     args.speedup, args.excitation)
+    for _, path, _, _ in outs:
+        prepare(path)
     old = signal.signal(signal.SIGTERM, _raise_interrupt)
+    bar = Progress(total=len(spec.points()), unit="points", label="sweep", quiet=args.quiet)
     try:
-        res = run_sweep(spec, workers, args.scheduler, args.out, args.resume,
-                        _progress if show else None)
+        with bar:
+            res = run_sweep(spec, workers, args.scheduler, args.out, args.resume,
+                            lambda done, total, elapsed: bar.update(done), args.overwrite)
     except KeyboardInterrupt:
         where = f"kept in {args.out}; --resume continues" if args.out else "not kept (no --out)"
         print(f"vivo-bench sweep: interrupted; the finished points are {where}", file=sys.stderr)
@@ -119,6 +115,7 @@ def _sweep(args) -> int:
            "wall_s": res.wall_s, "table": args.out, "csv": csv_path, "plot": args.plot,
            "best_gains": args.best_gains if best is not None else None,
            "failed": res.failed, "resumed": res.resumed, "objective": res.objective,
+           "excitation": spec.excitation,
            "workers": None if args.scheduler else workers, "scheduler": args.scheduler}
     print(json.dumps(out) if args.json else _text(res, best))
     return 4 if res.failed else 0
@@ -131,7 +128,8 @@ def _raise_interrupt(signum, frame):
 def _text(res, best) -> str:
     spec = res.spec
     keys = list(spec.grids)
-    lines = [f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen}: {len(res.rows)} points "
+    lines = [f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen} ({spec.excitation}): "
+             f"{len(res.rows)} points "
              f"in {res.wall_s:.1f} s ({res.resumed} from the file, {res.failed} failed); "
              f"objective {res.objective}"]
     head = "".join(f"{k:>12s}" for k in keys) + f"{res.objective:>16s}{'pm_deg':>9s}{'ok':>5s}  events"
@@ -162,4 +160,4 @@ def _plot(res, best, path: str) -> None:
     heatmap(x, y, z, [feasible(r) for r in rows], b, f"{xk} ({gain_units(spec.axis, xk)})",
             f"{yk} ({gain_units(spec.axis, yk)})" if yk else "", f"{res.objective} ({unit})",
             path, f"sweep {spec.setup.upper()} {spec.axis} on {spec.specimen} "
-            f"({len(rows)} full SOP runs)")
+            f"({len(rows)} {'full SOP runs' if spec.excitation == 'sop' else 'step-ramp runs'})")

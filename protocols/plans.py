@@ -113,6 +113,8 @@ class Plan:
     def __init__(self, name: str, factory, *args, **kwargs):
         self.name = name
         self._factory, self._args, self._kwargs = factory, args, kwargs
+        #: the parameter object of a plan built from one (SopParameters, StepRampParameters)
+        self.parameters = args[0] if len(args) == 1 and not kwargs else None
 
     def __iter__(self):
         return self._factory(*self._args, **self._kwargs)
@@ -167,12 +169,17 @@ def ramp(preload_n: float, peak_n: float, cycle_hz: float):
                                                                       cycle_hz)}))
 
 
+def vl_held(name: str, role: str, level_n: float, settle, settle_max_s: float, label: str):
+    """VL's setpoint at `level_n` until VL settles, then snapshot `label`; answers the
+    segment's outcome."""
+    res = yield from ps.segment(name, role, {"SI": hold(level_n)}, settle, settle_max_s)
+    yield from ps.snapshot(label)
+    return res
+
+
 def peak_hold(peak_n: float):
     """Hold the peak until VL settles (ours, see the module docstring), then snapshot."""
-    res = yield from ps.segment("peak hold", "peak", {"SI": hold(peak_n)}, PEAK_SETTLE,
-                                SETTLE_MAX_S)
-    yield from ps.snapshot("peak")
-    return res
+    return (yield from vl_held("peak hold", "peak", peak_n, PEAK_SETTLE, SETTLE_MAX_S, "peak"))
 
 
 def return_to_start():
@@ -186,16 +193,22 @@ def return_to_start():
     return res
 
 
+def set_up(spec: SetupSpec, sid: str, preload_n: float, gains, monitors):
+    """SOP 1-5 and 9-10: warm-up, fixture and specimen, pre-load and reference, the
+    set-up's control parameters and `monitors`; what every loading plan starts with."""
+    yield from warm_up()
+    yield from fixture_setup(spec, sid)
+    yield from pre_load(preload_n, gains)
+    yield from control_parameters(spec, monitors)
+
+
 def sop_plan(p: SopParameters):
     """The SOP composed from the shared sub-plans; the set-up enters only as data.
 
     When an `unload` monitor ends the ramp (the plan receives that outcome) the peak
     hold is skipped and the rig returns to start."""
-    spec = SETUP_SPECS[p.setup]
-    yield from warm_up()
-    yield from fixture_setup(spec, p.sample)
-    yield from pre_load(p.preload_n, p.gains)
-    yield from control_parameters(spec, [vl_hard_stop(p.stop_mm * 1e-3), *p.extra_monitors])
+    yield from set_up(SETUP_SPECS[p.setup], p.sample, p.preload_n, p.gains,
+                      [vl_hard_stop(p.stop_mm * 1e-3), *p.extra_monitors])
     res = yield from ramp(p.preload_n, p.peak_n, p.cycle_hz)
     if res.completed:
         yield from peak_hold(p.peak_n)
@@ -224,3 +237,87 @@ def bsj(**kw) -> Plan:
 
 
 PLANS = {"fc": fc, "bsj": bsj}
+
+
+# ------------------------------------------------------- short standard excitation
+#: The short standard excitation for gain tuning (a sweep point's alternative to the
+#: full SOP): VL steps from the pre-load to STEP_N, is held until it settles (VL
+#: within 2 N for 0.5 s, at most STEP_SETTLE_MAX_S rig s), then ramps on at the SOP's
+#: loading rate ((4 kN - pre-load) x 0.0065 Hz = 25.9 N/s) for RAMP_S waveform s.
+STEP_N = 1000.0
+STEP_SETTLE = PEAK_SETTLE
+STEP_SETTLE_MAX_S = 10.0
+RAMP_S = 20.0
+
+
+@dataclass(frozen=True)
+class StepRampParameters:
+    """The short excitation's numbers (SI except where the name says): see `step_ramp`."""
+    setup: str
+    step_n: float = STEP_N
+    ramp_s: float = RAMP_S
+    peak_n: float = 4000.0           # with cycle_hz, sets the SOP's ramp rate
+    preload_n: float = 10.0
+    cycle_hz: float = SOP_CYCLE_FREQUENCY_HZ
+    stop_mm: float = 9.0
+    gains: object = None
+    sample: str = ""
+
+    @property
+    def rate_n_s(self) -> float:
+        """The SOP's VL loading rate (N/s of waveform time)."""
+        return (self.peak_n - self.preload_n) * self.cycle_hz
+
+    @property
+    def end_n(self) -> float:
+        return self.step_n + self.rate_n_s * self.ramp_s
+
+
+def force_step(step_n: float):
+    """VL's setpoint jumps to `step_n` and is held until VL settles; snapshot "step".
+    Answers the segment's outcome."""
+    yield from ps.step("force step", "tune", f"VL force step to {step_n:g} N, held until it "
+                                             "settles")
+    return (yield from vl_held("force step", "step", step_n, STEP_SETTLE, STEP_SETTLE_MAX_S,
+                               "step"))
+
+
+def hold_pose():
+    """Stop and hold: every axis in displacement control at its present pose."""
+    yield from ps.step("hold", "tune", "all axes hold their pose (displacement control)")
+    for ax in AXES:
+        yield from ps.set_mode(ax, "displacement")
+    yield from ps.snapshot("end")
+
+
+def step_ramp_plan(p: StepRampParameters):
+    """The SOP's set-up (warm-up, fixture, pre-load, control parameters and the VL hard
+    stop), then a force step and a ramp at the SOP's rate, composed from the same
+    sub-plans; ends holding the pose (no return: the excitation is a tuning probe).
+    The ramp runs only when the step completed (the plan receives its outcome)."""
+    yield from set_up(SETUP_SPECS[p.setup], p.sample, p.preload_n, p.gains,
+                      [vl_hard_stop(p.stop_mm * 1e-3)])
+    res = yield from force_step(p.step_n)
+    if res.completed:
+        res = yield from ramp(p.step_n, p.end_n, 1.0 / p.ramp_s)
+    if res.status != "unload":
+        yield from hold_pose()
+    else:
+        yield from return_to_start()
+
+
+def step_ramp(setup: str, step_n: float = STEP_N, ramp_s: float = RAMP_S, preload_n: float = 10.0,
+              stop_mm: float = 9.0, gains=None, sample: str | None = None) -> Plan:
+    """The short standard excitation as a re-iterable Plan (parameters checked here)."""
+    sid = sample or sample_id()
+    p = StepRampParameters(setup, step_n, ramp_s, preload_n=preload_n, stop_mm=stop_mm,
+                           gains=gains, sample=sid)
+    check_parameters(setup, p.peak_n, preload_n, p.cycle_hz, stop_mm, sid)
+    for name, v, lo, hi in (("step_n", step_n, preload_n, CAPACITY[2]),
+                            ("ramp_s", ramp_s, 0.0, 1.0 / p.cycle_hz)):
+        if not isinstance(v, (int, float)) or not math.isfinite(v) or not lo < v <= hi:
+            raise PlanError(name, v, f"a number in ({lo:g}, {hi:g}]")
+    if p.end_n > CAPACITY[2]:
+        raise PlanError("ramp_s", ramp_s, f"a ramp ending within capacity ({CAPACITY[2]:g} N; "
+                        f"{p.end_n:g} N)")
+    return Plan(f"{setup}-step-ramp", step_ramp_plan, p)
