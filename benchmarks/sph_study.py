@@ -8,6 +8,8 @@ subsidence (mm) and rotation (deg, + into the weak foam) at 1, 2, 3, 4 kN on the
 ramp (relative to the reference after the pre-load), the force where the rotation
 rate steepens most, whether rotation reverses, SPH steps, re-solves, wall times
 (SPH share) and the command line. The machine is shared: wall times are as measured.
+`--no-return` ends the run after the peak hold (SOP 13's return is not part of the
+study's figures; the summary then says the run was stopped).
 """
 from __future__ import annotations
 
@@ -72,12 +74,23 @@ def main(argv=None) -> int:
     ap.add_argument("--no-adapt", action="store_true")
     ap.add_argument("--speed-fraction", type=float, default=None)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--out", default=None, help="JSON path (default benchmarks/results/...)")
+    ap.add_argument("--no-return", action="store_true",
+                    help="stop after the peak hold (the study's figures are all on the ramp)")
+    ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
+                    help="any other SphOptions field, e.g. --opt kinetic_damping=true")
     a = ap.parse_args(argv)
     kw = dict(resolution=a.resolution, trust_m=a.trust_um * 1e-6, trust_rad=a.trust_um * 1e-6 / 8e-3,
               adapt=not a.no_adapt, trust_min_m=min(10e-6, a.trust_um * 1e-6),
               trust_max_m=max(200e-6, a.trust_um * 1e-6))
     if a.speed_fraction:
         kw["speed_fraction"] = a.speed_fraction
+    for item in a.opt:
+        k, _, v = item.partition("=")
+        if k not in SphOptions.__dataclass_fields__:
+            ap.error(f"--opt {item}: no SphOptions field {k!r}")
+        typ = type(getattr(SphOptions(), k))
+        kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
     o = SphOptions(**kw)
     col = Collector()
     seen = {}
@@ -91,13 +104,18 @@ def main(argv=None) -> int:
                 print(f"{a.setup} {a.resolution}: resolve {len(foam.records)} step {foam.sph_steps} "
                       f"Fz {rec.wrench[2]:.0f} N wall {time.time() - t0:.0f} s", file=sys.stderr,
                       flush=True)
-        engine.rig.m.specimen.foam.on_resolve = cb
+        seen["foam"] = engine.rig.watch_specimen_resolves(cb)
+        if a.no_return:
+            def stop_after_peak(name, doc):
+                if name == "snapshot" and doc.get("label") == "peak":
+                    engine.rig.request_stop()
+            engine.subscribe(stop_after_peak)
 
     t = time.perf_counter()
     s = run_sop(a.setup, specimen="sph", speedup=a.speedup, peak_n=a.peak_n, subscribers=(col,),
                 rig_options={"specimen_options": {"sph_options": o}}, engine_hook=hook)
     wall = time.perf_counter() - t
-    foam = seen["rig"].m.specimen.foam
+    foam = seen["foam"]
     fz, sub, rot = curve(col, foam.weak_side)
     steep, rev = steepening(fz, rot)
     res = {"command": "benchmarks/sph_study.py " + " ".join(sys.argv[1:] if argv is None else argv),
@@ -106,11 +124,14 @@ def main(argv=None) -> int:
            "resolve_steps": [r.steps for r in foam.records],
            "resolve_windows": [r.windows for r in foam.records],
            "jump_n": [float(abs(r.jump[2])) for r in foam.records],
+           "resolve_fz_n": [float(r.wrench[2]) for r in foam.records],
+           "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
+           "return_skipped": a.no_return,
            "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
     name = f"sph_{a.setup}_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
-    (OUT / name).write_text(json.dumps(res, indent=1, default=float))
+    (Path(a.out) if a.out else OUT / name).write_text(json.dumps(res, indent=1, default=float))
     print(json.dumps({k: res[k] for k in ("at", "rotation_steepens_at_n", "rotation_reverses",
                                           "wall_s", "sph_wall_s")}), flush=True)
     print({k: s.get(k) for k in ("exit_status", "particles", "sph_steps", "resolves",

@@ -49,7 +49,6 @@ class SphRunHooks:
 
     def __call__(self, engine) -> None:
         self.engine = engine
-        self.foam = engine.rig.m.specimen.foam
         setup = engine.rig.setup.upper()
         self.bar = Progress(self.peak_n, "N", f"{setup} SPH", quiet=self.quiet)
         self.top = 0.0
@@ -59,7 +58,7 @@ class SphRunHooks:
             self.bar.update(self.top, note=f"step {foam.sph_steps}, {len(foam.records)} re-solves, "
                                            f"Fz {rec.wrench[2]:.0f} N")
 
-        self.foam.on_resolve = on_resolve
+        self.foam = engine.rig.watch_specimen_resolves(on_resolve)
         engine.subscribe(self._on_doc)
 
     def _on_doc(self, name: str, doc: dict) -> None:

@@ -316,6 +316,11 @@ class RigCommands:
         specimen's particles, sph_steps, resolves, max_ke_ratio; {} for others)."""
         return self.m.specimen.run_info()
 
+    def watch_specimen_resolves(self, callback):
+        """Progress of a host-solved specimen (SPH): `callback(model, record)` after each
+        re-solve; returns the model (run figures, field snapshots) or None."""
+        return self.m.specimen.watch_resolves(callback)
+
     def specimen_tangent(self) -> np.ndarray:
         """The mounted specimen's 6x6 tangent stiffness at its committed state (N/m,
         N/rad, N.m/m, N.m/rad; rig axis order), through the Specimen interface."""

@@ -171,6 +171,16 @@ class Specimen:
         max_ke_ratio); {} for foams solved in the kernel."""
         return dict(self.foam.run_info()) if hasattr(self.foam, "run_info") else {}
 
+    def watch_resolves(self, callback):
+        """Have `callback(model, record)` called after each re-solve of a host-solved
+        foam (the SPH: solver/sph/specimen.py's SphFoam and ResolveRecord); returns that
+        model (its run figures and field snapshots) or None for foams solved in the
+        kernel, which never re-solve."""
+        if not hasattr(self.foam, "resolve"):
+            return None
+        self.foam.on_resolve = callback
+        return self.foam
+
     @property
     def diagnosis(self) -> str:
         """Why the specimen failed (STATUS_FAILED), when its foam can say."""

@@ -85,3 +85,30 @@ def test_sph_blow_up_stops_the_run_with_the_solvers_diagnosis(tmp_path):
     n_col = sum(len(b) for blocks in col.blocks.values() for b in blocks)
     assert n_file == n_col > 0
     assert (seen["rig"].m.modes() == 0).all()          # held: every axis in displacement
+
+
+def test_secant_update_is_symmetric_positive_and_meets_the_secant_condition():
+    """The BSJ cage's correlated step (x = -L th_y with z; L = 10 mm) and a lateral
+    force change: the rank-one update this replaced put that change into dFx/dz and
+    drove K_zz negative (the 8-per-edge BSJ abort, notes/bsj_sph_failure.md). The
+    symmetric update meets K s = y exactly, is symmetric in lever-scaled coordinates
+    and keeps every eigenvalue >= TANGENT_FLOOR x the largest."""
+    from solver.sph.specimen import LEVER_M, TANGENT_FLOOR, initial_tangent, secant_update
+    from solver.materials import foam_pair
+    K0 = initial_tangent(*foam_pair("CF-Issa"), 22.4e-3)
+    s = np.array([-1e-2 * 1e-3, 0.0, 1e-5, 0.0, 1e-3, 0.0])    # x = -L th_y, dz 10 um
+    # -dW of a stiffer, coupled foam (symmetric positive definite, SI)
+    Kt = K0 * 1.5
+    Kt[0, 4] = Kt[4, 0] = -0.5 * np.sqrt(Kt[0, 0] * Kt[4, 4])
+    y = Kt @ s
+    K = secant_update(K0, s, y)
+    assert K @ s == pytest.approx(y, rel=1e-9, abs=1e-9)
+    d = np.array([1.0, 1.0, 1.0, LEVER_M, LEVER_M, LEVER_M])
+    Ks = K / d[:, None] / d[None, :]
+    assert Ks == pytest.approx(Ks.T, rel=1e-12, abs=1e-9 * np.abs(Ks).max())
+    lam = np.linalg.eigvalsh(Ks)
+    assert lam.min() >= TANGENT_FLOOR * lam.max() * (1 - 1e-9)
+    # a softening step (force falls as the cage goes deeper) cannot make the axial
+    # stiffness negative: the floor lifts that mode, the secant condition then gives way
+    Kn = secant_update(K0, np.array([0, 0, -1e-5, 0, 0, 0.0]), np.array([0, 0, 30.0, 0, 0, 0]))
+    assert Kn[2, 2] > 0.0 and np.linalg.eigvalsh(Kn / d[:, None] / d[None, :]).min() > 0.0

@@ -8,7 +8,8 @@ pose leaves the region. `SphFoam.resolve` then drives the SPH cage (a prescribed
 rigid body, solver/sph/bodies.py) from where it is to the committed pose at a
 quasi-static pace (a fraction of the foam's P-wave speed, as the solver's own
 drivers do), holds it until the contact wrench and the kinetic/internal energy
-ratio have settled, and writes the new P0, W0 and a secant (Broyden) update of K.
+ratio have settled, and writes the new P0, W0 and a symmetric secant update of K
+(`secant_update`).
 The wrench jump at each re-solve (SPH wrench minus the proxy's extrapolation) is
 the proxy's error estimate: the trust region halves when the jump exceeds
 `jump_tolerance` of the load, and grows by half when it stays below a quarter of it.
@@ -78,12 +79,25 @@ class SphOptions:
     trust_max_m: float = 200e-6
     trust_force_fraction: float = 0.15   # re-solve once the proxy's force has changed by
                                          # this share of max(|F0|, jump_floor_n)
+    trust_force_max_fraction: float = 0.4    # above trust_force_fraction (with `adapt`):
+                                         # that share is sized with the region (the
+                                         # same factor) up to this: fewer re-solves
+                                         # where the jumps are small (elastic range)
     adapt: bool = True                   # size the region by the wrench jumps
     jump_tolerance: float = 0.02         # of max(|Fz|, jump_floor_n)
     jump_floor_n: float = 50.0
     speed_fraction: float = SPEED_FRACTION   # cage pace between resolves / P-wave speed
-    damping_ratio: float = DAMPING_RATIO
-    settle_window_transits: float = 1.0  # wrench averaged over one P-wave transit
+    damping_ratio: float = DAMPING_RATIO     # particle damping while the cage moves
+    settle_damping_ratio: float = DAMPING_RATIO  # ... and while it is held (of critical,
+                                         # lowest column mode): only how fast the hold
+                                         # settles, not where
+    kinetic_damping: bool = False        # in the hold, zero the particle velocities at
+                                         # each kinetic-energy peak (dynamic relaxation)
+    settle_window_transits: float = 0.5  # wrench averaged over half a P-wave transit:
+                                         # 28 % fewer SPH steps than one transit (FC
+                                         # SOP, 6/edge), the curves within the spread
+                                         # of the pacing options (benchmarks/results/
+                                         # sph_speed_6.json)
     settle_max_windows: int = 8
     settle_tolerance: float = 0.01       # window-to-window change, of max(|F|, jump_floor_n);
                                          # the next change is ~1/4 of it (geometric decay)
@@ -149,6 +163,41 @@ def initial_tangent(weak, strong, edge_m: float) -> np.ndarray:
     return K
 
 
+#: Eigenvalues of the (lever-scaled, symmetric) tangent below this share of its
+#: largest are lifted to it: a stable foam's stiffness is positive definite, and a
+#: negative mode would make the proxy's extrapolation (and the BSJ joint's moment
+#: balance on it) run away; softening shows in the re-solves' wrench jumps instead.
+TANGENT_FLOOR = 1e-3
+
+
+def secant_update(K: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Powell-symmetric-Broyden update of the 6x6 tangent K (-dW/dpose, SI) for the
+    step s (m, rad) that changed the wrench by -y (N, N.m): afterwards K s = y exactly,
+    K stays symmetric in lever-scaled coordinates (pose: translation, LEVER_M x
+    rotation; wrench: force, moment / LEVER_M: all N/m), and positive definite
+    (TANGENT_FLOOR), unless the floor had to lift a mode.
+
+    Why not the plain (rank-one) Broyden update: with the BSJ joint the cage's steps
+    are correlated (z, x and the tilt move together), and the unsymmetric update
+    put lateral-force changes into dFx/dz (7.7e6 N/m, against its transpose 2e4) and
+    made K_zz negative after the tilt snap: the joint's Newton then found no
+    equilibrium and the run aborted (notes/bsj_sph_failure.md)."""
+    d = np.array([1.0, 1.0, 1.0, LEVER_M, LEVER_M, LEVER_M])
+    ss = s * d
+    n2 = float(ss @ ss)
+    if not n2 > 0.0:
+        return K
+    Ks = K / d[:, None] / d[None, :]
+    r = y / d - Ks @ ss
+    Ks = Ks + (np.outer(r, ss) + np.outer(ss, r)) / n2 - float(ss @ r) * np.outer(ss, ss) / n2 ** 2
+    Ks = 0.5 * (Ks + Ks.T)
+    lam, V = np.linalg.eigh(Ks)
+    floor = TANGENT_FLOOR * float(lam.max())
+    if lam.max() > 0.0 and lam.min() < floor:
+        Ks = (V * np.maximum(lam, floor)) @ V.T
+    return Ks * d[:, None] * d[None, :]
+
+
 @dataclass
 class ResolveRecord:
     """One re-solve: the cage pose (m, rad), the SPH wrench (N, N.m), the proxy's
@@ -203,6 +252,8 @@ class SphFoam:
         self.sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[self.body],
                               domain=model.domain,
                               damping_per_s=quasi_static_damping(model, o.damping_ratio))
+        self.move_damping_per_s = self.sim.damping_per_s
+        self.hold_damping_per_s = quasi_static_damping(model, o.settle_damping_ratio)
         self.wave_speed = effective_wave_speed(model)
         self.transit_s = o.edge_m / self.wave_speed
         self.records: list[ResolveRecord] = []
@@ -212,6 +263,7 @@ class SphFoam:
         self.wall_s = 0.0
         self._next_kn = 1
         self._state_calls = 0
+        self._force_fraction = self.options.trust_force_fraction
 
     def _path(self, t: float):
         """Prescribed cage pose at SPH time t: linear from _from to _to over [_t0, _t1]."""
@@ -271,22 +323,14 @@ class SphFoam:
             self.wall_s += time.perf_counter() - t_wall
             return
         jump = w - predicted
-        s = cage_pose - p_old
-        scale = np.array([1.0, 1.0, 1.0, LEVER_M, LEVER_M, LEVER_M])
-        ss = s * scale
-        norm2 = float(ss @ ss)
-        if norm2 > 0.0:
-            # Broyden's secant update in scaled coordinates: K s = -(w - w_old) afterwards
-            Ks = K / scale[None, :]
-            Ks += np.outer(-(w - w_old) - Ks @ ss, ss) / norm2
-            K = Ks * scale[None, :]
+        K = secant_update(K, cage_pose - p_old, -(w - w_old))
         block[X_P0:X_P0 + 6] = cage_pose
         block[X_W0:X_W0 + 6] = w
         block[X_K:X_K + 36] = K.ravel()
-        block[X_TRUST_F] = o.trust_force_fraction * max(float(np.linalg.norm(w[:3])),
-                                                        o.jump_floor_n)
         if o.adapt:
             self._size_region(block, jump, w)
+        block[X_TRUST_F] = self._force_fraction * max(float(np.linalg.norm(w[:3])),
+                                                      o.jump_floor_n)
         wall = time.perf_counter() - t_wall
         self.wall_s += wall
         rec = ResolveRecord(cage_pose.copy(), w.copy(), jump, self.sim.steps - steps0, windows,
@@ -310,6 +354,10 @@ class SphFoam:
         ratio = t / block[X_TRUST_T]
         block[X_TRUST_T] = t
         block[X_TRUST_R] = block[X_TRUST_R] * ratio
+        if o.trust_force_max_fraction > o.trust_force_fraction:
+            lo = o.trust_force_fraction * o.trust_min_m / o.trust_m
+            self._force_fraction = min(max(self._force_fraction * f, lo),
+                                       o.trust_force_max_fraction)
 
     def _equilibrate(self, target: np.ndarray) -> tuple[np.ndarray, int, float]:
         """Move the SPH cage to `target` at the quasi-static pace, then hold until the
@@ -329,17 +377,21 @@ class SphFoam:
         prev = None
         w = np.zeros(6)
         ke = 0.0
-        for k in range(1, o.settle_max_windows + 1):
-            w, ke = self._window_mean(window)
-            tol = o.settle_tolerance * max(abs(w[2]), o.jump_floor_n)
-            # out of contact there is no internal energy to compare the kinetic with
-            loaded = abs(w[2]) > o.jump_floor_n
-            settled = prev is not None and np.all(np.abs(w[:3] - prev[:3]) <= tol) and \
-                np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M) and \
-                (ke <= o.ke_ratio_max or not loaded)
-            if settled:
-                return w, k, ke
-            prev = w
+        sim.damping_per_s = self.hold_damping_per_s
+        try:
+            for k in range(1, o.settle_max_windows + 1):
+                w, ke = self._window_mean(window)
+                tol = o.settle_tolerance * max(abs(w[2]), o.jump_floor_n)
+                # out of contact there is no internal energy to compare the kinetic with
+                loaded = abs(w[2]) > o.jump_floor_n
+                settled = prev is not None and np.all(np.abs(w[:3] - prev[:3]) <= tol) and \
+                    np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M) and \
+                    (ke <= o.ke_ratio_max or not loaded)
+                if settled:
+                    return w, k, ke
+                prev = w
+        finally:
+            sim.damping_per_s = self.move_damping_per_s
         return w, o.settle_max_windows, ke
 
     def _window_mean(self, duration: float) -> tuple[np.ndarray, float]:
@@ -349,11 +401,28 @@ class SphFoam:
         acc = np.zeros(6)
         n = 0
         t_end = sim.t + duration
+        rising = False
+        ke_prev = sim.kinetic_j
+        ratio = 0.0
         while sim.t < t_end:
             sim.step()
             acc += self.body.wrench_about(self.body.position)
             n += 1
-        return acc / max(n, 1), sim.ke_ratio()
+            ke = sim.kinetic_j
+            if self.options.kinetic_damping:
+                if ke < ke_prev and rising:
+                    # past a kinetic-energy peak: the potential energy is at a minimum
+                    # along the current motion, so stop every particle there
+                    ratio = max(ratio, sim.ke_ratio())
+                    sim.p.v[:] = 0.0
+                    sim.kinetic_j = ke = 0.0
+                    rising = False
+                else:
+                    rising = ke > ke_prev
+            ke_prev = ke
+        # with kinetic damping the ratio at the window's end is zero by construction:
+        # report the largest one seen at a peak instead
+        return acc / max(n, 1), max(ratio, sim.ke_ratio())
 
     # ------------------------------------------------------------ output
     def _snapshot(self, label: str, force_n: float, cage_pose) -> None:
