@@ -65,13 +65,13 @@ def test_rig_driven_fc_matches_the_direct_quasi_static_sph_ramp():
 
 @pytest.mark.slow
 def test_two_trust_region_sizes_give_the_same_curve():
-    """The default region (50 um / 15 % of the load at first, 10-200 um / up to 40 %,
-    sized by the wrench jumps) and one twice as large at every stage (100 um / 30 %,
-    20-400 um / up to 80 %): descent within 3 % + 1 um and tilt within 5 % + 0.01 deg
-    at 200 and 500 N (the contact noise of this coarse model, ~1 % of Fz, plus the
+    """The default region (50 um / 15 % of the load at first, then sized by the wrench
+    jumps within 10-200 um / up to 40 %) and a fixed one twice the default's start
+    (100 um / 30 %): descent within 3 % + 1 um and tilt within
+    5 % + 0.01 deg at 200 and 500 N (the contact noise of this coarse model plus the
     secant tangent's error over the larger region), with fewer re-solves."""
-    big = SphOptions(resolution=RES, trust_m=100e-6, trust_rad=100e-6 / 8e-3, trust_min_m=20e-6,
-                     trust_max_m=400e-6, trust_force_fraction=0.3, trust_force_max_fraction=0.8)
+    big = SphOptions(resolution=RES, trust_m=100e-6, trust_rad=100e-6 / 8e-3, adapt=False,
+                     trust_force_fraction=0.3)
     (a, ca), (b, cb) = _run(), _run(options=big)
     assert b["resolves"] < a["resolves"]
     for f in (200.0, 500.0):
