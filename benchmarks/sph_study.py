@@ -107,7 +107,9 @@ def main(argv=None) -> int:
         seen["foam"] = engine.rig.watch_specimen_resolves(cb)
         if a.no_return:
             def stop_after_peak(name, doc):
-                if name == "snapshot" and doc.get("label") == "peak":
+                # a stop asked between segments is cleared when the next starts: ask
+                # at the return's first data chunk
+                if name == "samples" and doc.get("step") == "return":
                     engine.rig.request_stop()
             engine.subscribe(stop_after_peak)
 
