@@ -8,7 +8,7 @@ and writes, beside them:
   half) against the axial force (kN) on the ramp, one line per set-up and
   resolution (FC solid, BSJ dashed; tagged runs dotted);
 - sph_convergence.csv: one row per run: set-up, particles per edge, tag, exit status,
-  subsidence and rotation at 1-4 kN, the force where rotation steepens, whether it
+  whether SOP 13's return was run (sph_study.py --no-return skips it), subsidence and rotation at 1-4 kN, the force where rotation steepens, whether it
   reverses, particles, SPH steps, re-solves, wall and SPH wall (s, as measured on the
   shared machine).
 """
@@ -44,8 +44,12 @@ def table_rows(runs: list[dict]) -> list[dict]:
     rows = []
     for r in runs:
         d, s = r["data"], r["data"]["summary"]
+        skipped = bool(d.get("return_skipped"))
+        stopped = [e["name"] for e in s.get("events", [])] == ["stop_request"]
         row = {"setup": r["setup"], "per_edge": r["resolution"], "tag": r["tag"],
-               "exit_status": s.get("exit_status")}
+               # a --no-return run ends with the stop it asked for after the peak hold
+               "exit_status": "stopped after peak" if skipped and stopped else s.get("exit_status"),
+               "sop_return_run": not skipped}
         for f in FORCES:
             at = d["at"].get(f)
             row[f"subsidence_{f}_mm"] = round(at["subsidence_mm"], 4) if at else ""
