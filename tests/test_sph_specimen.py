@@ -112,3 +112,17 @@ def test_secant_update_is_symmetric_positive_and_meets_the_secant_condition():
     # stiffness negative: the floor lifts that mode, the secant condition then gives way
     Kn = secant_update(K0, np.array([0, 0, -1e-5, 0, 0, 0.0]), np.array([0, 0, 30.0, 0, 0, 0]))
     assert Kn[2, 2] > 0.0 and np.linalg.eigvalsh(Kn / d[:, None] / d[None, :]).min() > 0.0
+
+
+@pytest.mark.parametrize("pacing", [{"kinetic_damping": True}, {"settle_damping_ratio": 1.0},
+                                    {"settle_window_transits": 1.0}])
+def test_hold_pacing_changes_how_fast_the_sph_settles_not_where(pacing):
+    """Kinetic damping, critical hold damping or whole-transit windows against the
+    defaults: the axial force after pushes to 60 and 120 um agrees within 4 % (the
+    settle test's 1 % window-to-window change plus this coarse model's ~1 % contact
+    noise, on both sides; measured here: at most 2.8 %)."""
+    def forces(**kw):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"),
+                  sph_options=SphOptions(resolution=6, **kw))
+        return [sp.respond(np.array([0, 0, -d, 0, 0, 0.0]))[2] for d in (6e-5, 1.2e-4)]
+    assert forces(**pacing) == pytest.approx(forces(), rel=0.04)

@@ -90,9 +90,11 @@ class SphOptions:
     damping_ratio: float = DAMPING_RATIO     # particle damping while the cage moves
     settle_damping_ratio: float = DAMPING_RATIO  # ... and while it is held (of critical,
                                          # lowest column mode): only how fast the hold
-                                         # settles, not where
+                                         # settles, not where (1.0: 6 % more steps at
+                                         # 6/edge, sph_speed_6.json)
     kinetic_damping: bool = False        # in the hold, zero the particle velocities at
-                                         # each kinetic-energy peak (dynamic relaxation)
+                                         # each kinetic-energy peak (dynamic relaxation;
+                                         # 7 % more steps at 6/edge, sph_speed_6.json)
     settle_window_transits: float = 0.5  # wrench averaged over half a P-wave transit:
                                          # 28 % fewer SPH steps than one transit (FC
                                          # SOP, 6/edge), the curves within the spread
@@ -396,7 +398,8 @@ class SphFoam:
 
     def _window_mean(self, duration: float) -> tuple[np.ndarray, float]:
         """Mean contact wrench of the particles on the cage about its bottom-face centre
-        over `duration` (s) of SPH time, and the KE ratio at its end."""
+        over `duration` (s) of SPH time, and the KE ratio at its end (with kinetic
+        damping: the largest at a kinetic-energy peak in the window)."""
         sim = self.sim
         acc = np.zeros(6)
         n = 0
