@@ -316,10 +316,10 @@ class RigCommands:
         specimen's particles, sph_steps, resolves, max_ke_ratio; {} for others)."""
         return self.m.specimen.run_info()
 
-    def specimen_foam(self):
-        """The mounted specimen's foam model (solver/specimen.py `Specimen.foam`), for a
-        front-end that follows the model's own work (e.g. the SPH foam's re-solves)."""
-        return self.m.specimen.foam
+    def watch_specimen_resolves(self, callback):
+        """Progress of a host-solved specimen (SPH): `callback(model, record)` after each
+        re-solve; returns the model (run figures, field snapshots) or None."""
+        return self.m.specimen.watch_resolves(callback)
 
     def specimen_tangent(self, loading=None) -> np.ndarray:
         """The mounted specimen's 6x6 tangent stiffness at its committed state and the

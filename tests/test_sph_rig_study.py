@@ -65,8 +65,9 @@ def test_rig_driven_fc_matches_the_direct_quasi_static_sph_ramp():
 
 @pytest.mark.slow
 def test_two_trust_region_sizes_give_the_same_curve():
-    """The default region (50 um / 15 % of the load, adapted by the wrench jumps) and a
-    fixed one twice as large (100 um / 30 %): descent within 3 % + 1 um and tilt within
+    """The default region (50 um / 15 % of the load at first, then sized by the wrench
+    jumps within 10-200 um / up to 40 %) and a fixed one twice the default's start
+    (100 um / 30 %): descent within 3 % + 1 um and tilt within
     5 % + 0.01 deg at 200 and 500 N (the contact noise of this coarse model plus the
     secant tangent's error over the larger region), with fewer re-solves."""
     big = SphOptions(resolution=RES, trust_m=100e-6, trust_rad=100e-6 / 8e-3, adapt=False,
