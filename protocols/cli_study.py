@@ -71,15 +71,10 @@ def register(sub) -> None:
 
 
 def _spec(args):
-    from .executor import check_scheduler, check_workers
+    from .executor import check_placement
     from .study import StudySpec
     from .study_factors import FACTORS, StudyError
-    if args.scheduler is not None:
-        check_scheduler(args.scheduler)
-        if args.workers is not None:
-            raise StudyError("--workers", args.workers, "no value with --scheduler (the "
-                             "cluster's workers run the points)")
-    workers = check_workers(1 if args.workers is None else args.workers)
+    workers = check_placement(args.scheduler, args.workers, 1)
     factors = tuple(FACTORS) if args.factors is None else tuple(
         f.strip() for f in args.factors.split(",") if f.strip())
     base = {}

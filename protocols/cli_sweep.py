@@ -59,18 +59,13 @@ def register(sub) -> None:
 
 def _sweep(args) -> int:
     from controllers import gains as gainsets
-    from protocols.executor import check_scheduler, check_workers
+    from protocols.executor import check_placement
     from protocols.outputs import check_file, prepare
     from protocols.sweep import SweepError, make_spec, run_sweep
     from protocols.sweep_table import write_csv
 
     ranges = {k: getattr(args, k) for k in ("kp", "ki", "kd") if getattr(args, k) is not None}
-    if args.scheduler is not None:
-        check_scheduler(args.scheduler)
-        if args.workers is not None:
-            raise SweepError("--workers", args.workers, "no value with --scheduler (the "
-                             "cluster's workers run the points)")
-    workers = check_workers(2 if args.workers is None else args.workers)
+    workers = check_placement(args.scheduler, args.workers, 2)
     if not (math.isfinite(args.speedup) and 0.1 <= args.speedup <= 1000):
         raise SweepError("--speedup", args.speedup, "0.1 to 1000")
     if args.resume and args.out is None:

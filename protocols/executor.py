@@ -82,6 +82,18 @@ def check_workers(workers) -> int:
     return workers
 
 
+def check_placement(scheduler, workers, default_workers: int) -> int:
+    """The `--scheduler` / `--workers` pair of a front-end: a valid scheduler address
+    takes no worker count (the cluster's workers run the tasks); otherwise the local
+    worker count (`default_workers` when not given). Returns the local worker count."""
+    if scheduler is not None:
+        check_scheduler(scheduler)
+        if workers is not None:
+            raise ExecutorError("--workers", workers, "no value with --scheduler (the "
+                                "cluster's workers run the points)")
+    return check_workers(default_workers if workers is None else workers)
+
+
 def run_tasks(fn, tasks, workers: int = 2, scheduler: str | None = None, retries: int = 1,
               on_done=None, connect_timeout_s: float = 5.0) -> list[TaskOutcome]:
     """Run `fn(arg)` for every (key, arg) in `tasks`; outcomes in completion order."""
