@@ -98,7 +98,11 @@ def _calibrate(args) -> int:
     except KeyboardInterrupt:
         print("vivo-bench: calibration interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
-    cal = calibration.calibrate(results)
+    try:
+        cal = calibration.calibrate(results)
+    except calibration.FitFailed as err:
+        print(f"vivo-bench: calibration stopped: {err}; nothing written", file=sys.stderr)
+        return EXIT_ABORTED
     calibration.write(cal, out)
     report = calibration.report(cal, results)
     if args.json:

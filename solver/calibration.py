@@ -258,6 +258,28 @@ class Calibration:
                 "parameters": dict(self.values)}
 
 
+class FitFailed(RuntimeError):
+    """The fitted element cannot follow a probe: raised before anything is written."""
+
+
+def check_reach(values: dict, results: dict[str, ProbeResult]) -> None:
+    """Every probe's whole force history, at every recorded sample (denser than the
+    fit's FIT_SAMPLES), must be carried by the element with `values`; a fit whose
+    element collapses short of a probe's peak would otherwise show as a good residual
+    on the fit's samples and as missing figures later. FitFailed names the probe and
+    the force (N) the element reached."""
+    mpar = pack(values)
+    for name, res in results.items():
+        data = ProbeData.of(res, samples=len(res.force_n))
+        m = pack(_uniform(values, name.split("_")[1])) if name.startswith("u_") else mpar
+        r = simulate(m, data)
+        if r.done < data.force.size:
+            reached = float(data.force[:r.done].max()) if r.done else 0.0
+            raise FitFailed(f"the fitted element carries probe {name} only to "
+                            f"{reached / 1e3:.2f} kN of its {data.force.max() / 1e3:.2f} kN "
+                            f"(it collapses: the fit is not usable)")
+
+
 def calibrate(results: dict[str, ProbeResult], joint: bool = True) -> Calibration:
     """Fit the element to the probe results (name -> ProbeResult); SI throughout.
 
@@ -306,6 +328,7 @@ def calibrate(results: dict[str, ProbeResult], joint: bool = True) -> Calibratio
             held[n] = rms(probe_residual(pack(_uniform(values, f)), p))
         else:
             held[n] = rms(probe_residual(mpar, p))
+    check_reach(values, results)
     runs = [{"probe": r.name, "particles": r.particles, "wall_s": round(r.wall_s, 1),
              "max_ke_ratio": r.max_ke_ratio, "date": r.date, "edge_m": r.edge_m,
              "peak_n": r.peak_n, "fitted": r.name in residual} for r in results.values()]

@@ -247,3 +247,30 @@ def test_shipped_issa_set_against_a_finer_sph_run():
     tol = AT_PEAK_TOL["sandwich_free"]
     assert peak["macro_subsidence_mm"] == pytest.approx(peak["sph_subsidence_mm"], rel=tol)
     assert peak["macro_tilt_deg"] == pytest.approx(peak["sph_tilt_deg"], rel=tol)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_a_fit_whose_element_stops_short_of_a_probe_is_refused(family, monkeypatch):
+    """The shipped sets carry every cached probe at every recorded sample (denser than
+    the fit's). When the element's force-driven solve stops short (its Newton finds no
+    equilibrium at sample k, as a 12-per-edge trial fit did near 3 kN), check_reach
+    names the probe and the force reached (the sample before k), so that calibrate
+    writes nothing."""
+    import dataclasses
+    params, results = _probes(family)
+    C.check_reach(params.values, results)
+    real = C.simulate
+
+    def short(mpar, probe):
+        r = real(mpar, probe)
+        if probe.name != "sandwich_free":
+            return r
+        return dataclasses.replace(r, done=int(np.argmax(probe.force >= 3000.0)))
+
+    monkeypatch.setattr(C, "simulate", short)
+    res = results["sandwich_free"]
+    f = np.maximum(np.asarray(res.force_n), 0.0)
+    reached = f[:int(np.argmax(f >= 3000.0))].max()
+    with pytest.raises(C.FitFailed, match=rf"probe sandwich_free only to {reached / 1e3:.2f} kN "
+                                          rf"of its {f.max() / 1e3:.2f} kN"):
+        C.check_reach(params.values, results)
