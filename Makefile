@@ -20,6 +20,10 @@ install: $(VENV)/.installed
 run: install
 	$(BIN)/vivo-bench compare --out $(OUTDIR)/compare --overwrite
 
+# One pytest worker per core (pytest-xdist); --dist loadfile keeps a file's tests on one
+# worker so a module-scoped SPH fixture is built once, not once per worker. PYTEST_ARGS
+# replaces these (PYTEST_ARGS= for a serial run).
+PYTEST_ARGS ?= -n auto --dist loadfile
 test: install
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
