@@ -44,6 +44,8 @@ from rig.commands import RigCommands
 from rig.tracker import Tracker
 
 PROMPT = "vivo> "
+# wall seconds the prompt waits for a step to finish before it comes back (see _start)
+_QUICK_STEP_WAIT_S = 2.0
 #: A loop whose gain margin is below this (or unstable) asks for confirmation.
 MIN_GAIN_MARGIN = 1.0
 MODE_WORDS = {"force": "force", "disp": "displacement", "displacement": "displacement"}
@@ -199,6 +201,11 @@ class Console:
         if self.tty:
             self._worker = threading.Thread(target=self._run_engine, args=(single,), daemon=True)
             self._worker.start()
+            # A step that ends at once (set-up, specimen, settings) prints its report before
+            # the next prompt starts: prompt_toolkit's patch_stdout writes straight onto the
+            # half-drawn prompt line while a new prompt is starting up, which a loaded machine
+            # made visible ("vivo> step 3/7"). A long step (the ramp) goes on in the background.
+            self._worker.join(timeout=_QUICK_STEP_WAIT_S)
         else:
             self._in_step = True
             try:
