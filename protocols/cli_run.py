@@ -257,8 +257,11 @@ def _execute(args, setups) -> tuple[dict, int]:
         try:
             hooks = ({"engine_hook": sph_run.SphRunHooks(args.peak_n)}
                      if args.specimen == "sph" else {})
+            # the optical trackers' frames are read only from the run file (report,
+            # analysis): without --out nothing reads them, so they stay off
             res[setup] = run_sop(setup, out=req.outs[setup], subscribers=(cols[setup],),
-                                 handle_signals=True, **hooks, **req.kwargs)
+                                 handle_signals=True, trackers=req.outs[setup] is not None,
+                                 **hooks, **req.kwargs)
         except ConfigError as exc:
             raise _flag_error(exc, args) from None
         if res[setup]["exit_status"] == "interrupted":

@@ -3,9 +3,13 @@
 The SOP records "all post-trigger data by elapsed time, 50 Hz data filter, load
 cell data only". Raw rows come from the tick loop (rig/tick_loop.py, NREC columns:
 time, loads, pose, setpoints, cage pose); every channel but time goes through a
-Butterworth low-pass (scipy.signal, second-order sections, state carried across
-segments so the filter is continuous over the whole run) and is then sampled at the
-record rate.
+Butterworth low-pass (designed by scipy.signal as second-order sections, state
+carried across segments so the filter is continuous over the whole run) and is then
+sampled at the record rate. The filter runs in numba (`_filter_block`): scipy's
+`sosfilt` recursion (direct form II transposed) term for term, so the record is bit
+for bit what `sosfilt` gave, without its per-block copies and without filtering
+rows that the record-rate sampling then throws away as a separate pass (it was a
+seventh of a full FC run).
 
 The filter flushes values below the smallest normal double to zero (as DSP hardware
 does): an IIR output decaying towards a channel that returned to exactly zero would
@@ -15,6 +19,7 @@ in a record and slow every later operation on them.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy import signal
 
 from rig.errors import RigError
@@ -47,18 +52,44 @@ class Acquisition:
             self.reset(raw[0] if len(raw) else None)
         if len(raw) == 0:
             return raw[:0].copy()
-        filt, self.zi = signal.sosfilt(self.sos, raw[:, 1:], axis=0, zi=self.zi)
-        _flush_subnormals(filt)
-        _flush_subnormals(self.zi)
-        out = np.column_stack([raw[:, 0], filt])
-        idx = np.arange((self.every - self.phase) % self.every, len(raw), self.every)
+        first = (self.every - self.phase) % self.every
+        out = np.empty((max(0, (len(raw) - first + self.every - 1) // self.every), raw.shape[1]))
+        _filter_block(self.sos, self.zi, np.ascontiguousarray(raw, dtype=np.float64), first,
+                      self.every, out)
         self.phase = (self.phase + len(raw)) % self.every
-        return out[idx]
+        return out
 
 
-_TINY = np.finfo(np.float64).tiny
-
-
-def _flush_subnormals(a: np.ndarray) -> None:
-    """Set the subnormal entries of `a` to zero, in place."""
-    a[np.abs(a) < _TINY] = 0.0
+@njit(cache=True)
+def _filter_block(sos, zi, raw, first, every, out):
+    """Low-pass every channel but time (column 0) of `raw` (n, channels) through the
+    sections `sos` (k, 6: b0 b1 b2 a0 a1 a2, a0 = 1) from the state `zi` (k, 2,
+    channels - 1; updated in place), and write rows first, first + every, ... (time
+    and the filtered channels) into `out`. The recursion and its operation order are
+    scipy.signal.sosfilt's (_sosfilt.pyx), so the numbers are the same to the bit.
+    Outputs and the carried state below the smallest normal double are flushed to 0
+    (the filter decaying onto an exact zero would otherwise leave subnormals)."""
+    tiny = np.finfo(np.float64).tiny
+    n, nc = raw.shape
+    ns = sos.shape[0]
+    m = 0
+    for i in range(n):
+        keep = i >= first and (i - first) % every == 0
+        if keep:
+            out[m, 0] = raw[i, 0]
+        for c in range(1, nc):
+            x = raw[i, c]
+            for s in range(ns):
+                y = sos[s, 0] * x + zi[s, 0, c - 1]
+                zi[s, 0, c - 1] = sos[s, 1] * x - sos[s, 4] * y + zi[s, 1, c - 1]
+                zi[s, 1, c - 1] = sos[s, 2] * x - sos[s, 5] * y
+                x = y
+            if keep:
+                out[m, c] = 0.0 if abs(x) < tiny else x
+        if keep:
+            m += 1
+    for s in range(ns):
+        for k in range(2):
+            for c in range(nc - 1):
+                if abs(zi[s, k, c]) < tiny:
+                    zi[s, k, c] = 0.0

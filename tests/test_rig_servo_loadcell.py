@@ -120,6 +120,25 @@ def test_the_record_filter_writes_no_subnormal_numbers():
     assert out[50, 4] > 0.99 and out[-1, 4] == 0.0       # 0.5 s: the step still passes (100 Hz record)
 
 
+@pytest.mark.parametrize("order", [2, 4])
+def test_the_compiled_record_filter_is_scipy_sosfilt_to_the_bit(order):
+    """rig/acquisition.py runs the low-pass in numba; over blocks of uneven length (the
+    record-rate phase carried across them) it must give exactly scipy's sosfilt output
+    sampled every tenth tick, so records did not change."""
+    from scipy import signal
+    from rig.acquisition import Acquisition
+    rng = np.random.default_rng(7)
+    raw = rng.normal(0.0, 1e3, (9013, 25))
+    raw[:, 0] = np.arange(len(raw)) * 1e-3
+    acq = Acquisition(1e-3, order=order)
+    cuts = (0, 3001, 3001, 7777, len(raw))
+    got = np.vstack([acq.process(raw[i:j]) for i, j in zip(cuts[:-1], cuts[1:])])
+    sos = signal.butter(order, 50.0, fs=1000.0, output="sos")
+    zi = signal.sosfilt_zi(sos)[:, :, None] * raw[0, 1:][None, None, :]
+    want = signal.sosfilt(sos, raw[:, 1:], axis=0, zi=zi)[0][::10]
+    assert np.array_equal(got[:, 0], raw[::10, 0]) and np.array_equal(got[:, 1:], want)
+
+
 @pytest.mark.parametrize("direction", [1.0, -1.0])
 def test_velocity_and_acceleration_limits_hold_both_ways(direction):
     """A 50 mm step with vmax = 10 mm/s, amax = 0.2 m/s^2: the drive accelerates at
