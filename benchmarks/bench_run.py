@@ -1,55 +1,109 @@
-"""Benchmark: wall time of a full FC run on a reduced specimen at a 1 kHz tick.
+"""Benchmark: real-time factor of the full FC and BSJ SOP at a 1 kHz tick (issue 9).
 
-Reports medians over repeats (after one warm-up run that compiles or loads the numba
-cache): (a) pre-load + whole ramp + peak hold, stepping the run engine through the
-SOP steps up to the ramp; (b) the whole plan including the return to start. Never
-asserted in tests; run `python benchmarks/bench_run.py [repeats] [specimen]` (default
-specimen: the factory's default).
+Two definitions, each a median over repeats after one warm-up run (it compiles or
+loads the numba cache), each with its spread and `uptime`'s load before and after:
+
+- `plan`: CPU seconds of `run_sop` with nothing recorded and the optical trackers off
+  (the plan, the tick loop, the record filter, the summary), as a sweep point runs;
+- `cli`: wall seconds of `vivo-bench run fc|bsj` as a user runs it, a fresh process
+  (`python -m protocols.cli run SETUP --json`; start-up and imports included), with
+  no file and with `--out FILE.h5` (recorded, trackers on, compressed when it stops);
+  the run's own wall (the summary's wall_s: the plan alone) is kept beside it.
+
+The real-time factor is the rig time simulated (166.6 s for the FC SOP) over the
+seconds measured. Never asserted in tests (the machine is shared). Run
+`python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--json FILE]`.
 """
 from __future__ import annotations
 
+import argparse
+import json
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
-from protocols.plans import fc
-from protocols.run_engine import RunEngine
 from protocols.sop import run_sop
-from rig.commands import RigCommands
 from solver.factory import DEFAULT
 
-
-def preload_and_ramp(specimen: str = DEFAULT) -> tuple[float, float]:
-    rig = RigCommands.create("fc", specimen=specimen)
-    eng = RunEngine(rig)
-    eng.open(fc(), {"plan": "fc"})
-    t0 = time.perf_counter()
-    while eng.state != "done" and eng.next_step != "return":
-        eng.step()
-    wall = time.perf_counter() - t0
-    return wall, rig.rig_time_s
+SETUPS = ("fc", "bsj")
 
 
-def main(repeats: int = 5, specimen: str = DEFAULT) -> None:
-    run_sop("fc", specimen=specimen)                  # warm-up: compile / load cache
-    run_sop("bsj", specimen=specimen)
-    walls, sims = zip(*(preload_and_ramp(specimen) for _ in range(repeats)))
-    full = [run_sop("fc", specimen=specimen) for _ in range(repeats)]
-    print(f"specimen {specimen}")
-    w = statistics.median(walls)
-    print(f"FC pre-load + ramp + peak hold at 1 kHz: median wall {w:.3f} s for "
-          f"{statistics.median(sims):.1f} s rig time -> {statistics.median(sims) / w:.0f}x real time "
-          f"(repeats {repeats}, all {', '.join(f'{x:.3f}' for x in walls)})")
-    fw = statistics.median(s["wall_s"] for s in full)
-    fs = statistics.median(s["sim_s"] for s in full)
-    print(f"FC whole plan (incl. return to start): median wall {fw:.3f} s for {fs:.1f} s "
-          f"-> {fs / fw:.0f}x real time")
-    bsj = [run_sop("bsj", specimen=specimen) for _ in range(repeats)]
-    bw = statistics.median(s["wall_s"] for s in bsj)
-    bs = statistics.median(s["sim_s"] for s in bsj)
-    print(f"BSJ whole plan: median wall {bw:.3f} s for {bs:.1f} s -> {bs / bw:.0f}x real time "
-          f"(all {', '.join(f'{w:.3f}' for w in (s['wall_s'] for s in bsj))})")
+def _stats(xs: list[float], sim_s: float) -> dict:
+    med = statistics.median(xs)
+    return {"all_s": [round(x, 4) for x in xs], "median_s": round(med, 4),
+            "min_s": round(min(xs), 4), "max_s": round(max(xs), 4),
+            "realtime_factor": round(sim_s / med, 1)}
+
+
+def plan_cpu(setup: str, specimen: str, repeats: int) -> dict:
+    """CPU of the plan without recording or trackers (`run_sop(..., trackers=False)`)."""
+    run_sop(setup, specimen=specimen, trackers=False)             # warm-up
+    cpu, wall, sim = [], [], 0.0
+    for _ in range(repeats):
+        c, w = time.process_time(), time.perf_counter()
+        s = run_sop(setup, specimen=specimen, trackers=False)
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+        sim = s["sim_s"]
+        assert s["exit_status"] == "success", s["reason"]
+    return {"sim_s": round(sim, 3), "cpu": _stats(cpu, sim), "wall": _stats(wall, sim)}
+
+
+def cli_wall(setup: str, specimen: str, repeats: int, record: bool) -> dict:
+    """Wall of `python -m protocols.cli run SETUP --json [--out FILE.h5]`, a new process
+    each time (as a user runs it), and the run's own wall_s from its JSON."""
+    walls, runs, sim = [], [], 0.0
+    with tempfile.TemporaryDirectory() as d:
+        for i in range(repeats + 1):                               # the first: warm-up
+            cmd = [sys.executable, "-m", "protocols.cli", "run", setup, "--specimen", specimen,
+                   "--json"] + (["--out", str(Path(d) / f"{setup}{i}.h5")] if record else [])
+            t = time.perf_counter()
+            r = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            w = time.perf_counter() - t
+            s = json.loads(r.stdout)
+            sim = s["sim_s"]
+            if i:
+                walls.append(w)
+                runs.append(s["wall_s"])
+    return {"sim_s": round(sim, 3), "recorded": record, "process_wall": _stats(walls, sim),
+            "run_wall": _stats(runs, sim)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--specimen", default=DEFAULT)
+    ap.add_argument("--json", default=None, metavar="FILE", help="write the results here")
+    args = ap.parse_args(argv)
+    out = {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "cpus": os.cpu_count(), "specimen": args.specimen, "repeats": args.repeats,
+           "load_before": [round(x, 2) for x in os.getloadavg()], "plan": {}, "cli": {}}
+    for setup in SETUPS:
+        p = out["plan"][setup] = plan_cpu(setup, args.specimen, args.repeats)
+        print(f"{setup.upper()} plan, no recording, no trackers: CPU median "
+              f"{p['cpu']['median_s']:.3f} s ({p['cpu']['min_s']:.3f}-{p['cpu']['max_s']:.3f}) "
+              f"for {p['sim_s']:.1f} s -> {p['cpu']['realtime_factor']:.0f}x real time "
+              f"(wall {p['wall']['median_s']:.3f} s)", flush=True)
+    for setup in SETUPS:
+        for record in (False, True):
+            c = cli_wall(setup, args.specimen, args.repeats, record)
+            out["cli"][f"{setup}{'_out' if record else ''}"] = c
+            pw, rw = c["process_wall"], c["run_wall"]
+            print(f"vivo-bench run {setup}{' --out FILE.h5' if record else ''}: process wall "
+                  f"median {pw['median_s']:.3f} s ({pw['min_s']:.3f}-{pw['max_s']:.3f}) -> "
+                  f"{pw['realtime_factor']:.0f}x; the run itself {rw['median_s']:.3f} s -> "
+                  f"{rw['realtime_factor']:.0f}x", flush=True)
+    out["load_after"] = [round(x, 2) for x in os.getloadavg()]
+    print(f"load average before {out['load_before']}, after {out['load_after']} "
+          f"({out['cpus']} CPUs)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5, sys.argv[2] if len(sys.argv) > 2 else DEFAULT)
+    raise SystemExit(main())

@@ -41,7 +41,6 @@ from protocols.recording import HDF5Recorder
 from protocols.run_engine import RunEngine
 from rig.axes import AXES, ROTATIONAL, axis_index
 from rig.commands import RigCommands
-from rig.tracker import Tracker
 
 PROMPT = "vivo> "
 #: A loop whose gain margin is below this (or unstable) asks for confirmation.
@@ -81,6 +80,7 @@ class Console:
         self.col = Collector()
         subs = [self.col, self._on_doc] + ([self.recorder] if self.recorder else [])
         self.engine = RunEngine(self.rig, subs)
+        from rig.tracker import Tracker    # scipy.spatial: not at CLI start-up
         self.engine.subscribe(Tracker(self.engine.emit))
         self.sid = sample or sample_id()
         self.engine.open(PLANS[setup](sample=self.sid),

@@ -22,7 +22,6 @@ from protocols.recording import HDF5Recorder
 from rig.commands import RigCommands
 from solver.factory import DEFAULT as DEFAULT_SPECIMEN
 from rig.coordinates import to_setting
-from rig.tracker import Tracker
 from rig.waveform import SOP_CYCLE_FREQUENCY_HZ
 
 
@@ -55,6 +54,7 @@ def run_sop(setup: str = "fc", specimen: str = DEFAULT_SPECIMEN, material: str =
     subs = [col] + ([recorder] if recorder else []) + list(subscribers)
     engine = RunEngine(rig, subs)
     if trackers:
+        from rig.tracker import Tracker    # scipy.spatial: only for runs that track
         engine.subscribe(Tracker(engine.emit))      # SOP 11-12: the optical trackers
     if engine_hook is not None:
         engine_hook(engine)

@@ -15,18 +15,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.errors import ConfigError
 from controllers.gains import G_B, G_FF, G_KAW, G_KD, G_KI, G_KP, G_OUT, G_RATE, GainSet
-from controllers.loop_model import ServoModel
 from protocols import plan_stubs as ps
 from protocols.analysis import LOADED_ROLES, Collector, offaxis_max
 from protocols.run_engine import COLUMNS
 from protocols.sop import run_sop
 from rig.axes import AXES, CAPACITY, axis_index
 from rig.waveform import move
+
+if TYPE_CHECKING:     # python-control (and with it matplotlib) only where a model is built
+    from controllers.loop_model import ServoModel
 
 #: Largest |off-axis load| a good FC run keeps (source study section 1): N, N.m.
 OFFAXIS_BOUNDS = {"fx_n": 1.4, "fy_n": 1.4, "mx_nm": 0.2, "my_nm": 0.2, "mz_nm": 0.05}

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy import signal
 
 from rig.errors import RigError
 
@@ -33,7 +32,8 @@ class Acquisition:
             raise RigError("filter_hz", filter_hz, f"0 < f < {fs / 2:g} Hz (Nyquist)")
         if not 0.0 < record_rate_hz <= fs:
             raise RigError("record_rate_hz", record_rate_hz, f"0 < rate <= {fs:g} Hz (tick)")
-        self.sos = signal.butter(order, filter_hz, fs=fs, output="sos")
+        from scipy import signal       # here, not at import: a CLI refusing bad input
+        self.sos = signal.butter(order, filter_hz, fs=fs, output="sos")   # never loads it
         self.every = max(1, int(round(fs / record_rate_hz)))
         self.channels = channels
         self.zi = None
@@ -42,6 +42,7 @@ class Acquisition:
     def reset(self, first_row: np.ndarray | None = None) -> None:
         """Start the filter at rest on `first_row` (no start-up transient)."""
         self.phase = 0
+        from scipy import signal
         zi0 = signal.sosfilt_zi(self.sos)
         level = np.zeros(self.channels - 1) if first_row is None else first_row[1:]
         self.zi = zi0[:, :, None] * level[None, None, :]

@@ -205,10 +205,13 @@ def test_calibrate_refuses_a_corrupt_cache_and_writes_nothing(tmp_path):
     assert "Traceback" not in r.stderr and not out.exists()
 
 
-def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path):
+def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path, capsys):
     """`calibrate --out FILE` is used by `run --calibration FILE`: another family's file,
     a newer format or a missing parameter is exit 2 naming --calibration; the flag with
-    another specimen is an error; a good file is recorded in the run's metadata."""
+    another specimen is an error; a good file is recorded in the run's metadata. The
+    refusals go through the CLI's own entry point in this process (each is refused
+    before any work); the good file runs once as a user runs it (a subprocess)."""
+    from protocols import cli
     from solver.macro_element import shipped_path
     text = shipped_path("CF-Issa").read_text()
     cases = {"other.toml": text.replace('material = "CF-Issa"', 'material = "CF-Schulze"'),
@@ -217,11 +220,13 @@ def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path):
                                        if not l.startswith("lever_m"))}
     for name, body in cases.items():
         (tmp_path / name).write_text(body)
-        r = _cli("run", "fc", "--calibration", str(tmp_path / name), "--speedup", "100")
-        assert r.returncode == 2 and "--calibration" in r.stderr, (name, r.stderr)
-        assert "Traceback" not in r.stderr
-    r = _cli("run", "fc", "--specimen", "winkler", "--calibration", str(tmp_path / "newer.toml"))
-    assert r.returncode == 2 and "only with --specimen macro" in r.stderr
+        code = cli.main(["run", "fc", "--calibration", str(tmp_path / name), "--speedup", "100"])
+        err = capsys.readouterr().err
+        assert code == 2 and "--calibration" in err, (name, err)
+        assert "Traceback" not in err
+    code = cli.main(["run", "fc", "--specimen", "winkler", "--calibration",
+                     str(tmp_path / "newer.toml")])
+    assert code == 2 and "only with --specimen macro" in capsys.readouterr().err
     good = tmp_path / "mine.toml"
     good.write_text(text)
     out = tmp_path / "fc.h5"
