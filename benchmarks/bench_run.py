@@ -8,7 +8,8 @@ loads the numba cache), each with its spread and `uptime`'s load before and afte
 - `cli`: wall seconds of `vivo-bench run fc|bsj` as a user runs it, a fresh process
   (`python -m protocols.cli run SETUP --json`; start-up and imports included), with
   no file and with `--out FILE.h5` (recorded, trackers on, compressed when it stops);
-  the run's own wall (the summary's wall_s: the plan alone) is kept beside it.
+  the run's own wall (the summary's wall_s: the plan alone) and the process's CPU
+  (user + system; on a shared machine the wall mostly measures the others) beside it.
 
 The real-time factor is the rig time simulated (166.6 s for the FC SOP) over the
 seconds measured. Never asserted in tests (the machine is shared). Run
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -56,21 +58,25 @@ def plan_cpu(setup: str, specimen: str, repeats: int) -> dict:
 def cli_wall(setup: str, specimen: str, repeats: int, record: bool) -> dict:
     """Wall of `python -m protocols.cli run SETUP --json [--out FILE.h5]`, a new process
     each time (as a user runs it), and the run's own wall_s from its JSON."""
-    walls, runs, sim = [], [], 0.0
+    walls, cpus, runs, sim = [], [], [], 0.0
     with tempfile.TemporaryDirectory() as d:
         for i in range(repeats + 1):                               # the first: warm-up
             cmd = [sys.executable, "-m", "protocols.cli", "run", setup, "--specimen", specimen,
                    "--json"] + (["--out", str(Path(d) / f"{setup}{i}.h5")] if record else [])
+            c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t = time.perf_counter()
             r = subprocess.run(cmd, capture_output=True, text=True, check=True)
             w = time.perf_counter() - t
+            c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            c = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
             s = json.loads(r.stdout)
             sim = s["sim_s"]
             if i:
                 walls.append(w)
+                cpus.append(c)
                 runs.append(s["wall_s"])
     return {"sim_s": round(sim, 3), "recorded": record, "process_wall": _stats(walls, sim),
-            "run_wall": _stats(runs, sim)}
+            "process_cpu": _stats(cpus, sim), "run_wall": _stats(runs, sim)}
 
 
 def main(argv=None) -> int:
@@ -92,10 +98,11 @@ def main(argv=None) -> int:
         for record in (False, True):
             c = cli_wall(setup, args.specimen, args.repeats, record)
             out["cli"][f"{setup}{'_out' if record else ''}"] = c
-            pw, rw = c["process_wall"], c["run_wall"]
+            pw, pc, rw = c["process_wall"], c["process_cpu"], c["run_wall"]
             print(f"vivo-bench run {setup}{' --out FILE.h5' if record else ''}: process wall "
                   f"median {pw['median_s']:.3f} s ({pw['min_s']:.3f}-{pw['max_s']:.3f}) -> "
-                  f"{pw['realtime_factor']:.0f}x; the run itself {rw['median_s']:.3f} s -> "
+                  f"{pw['realtime_factor']:.0f}x (process CPU {pc['median_s']:.3f} s -> "
+                  f"{pc['realtime_factor']:.0f}x); the run itself {rw['median_s']:.3f} s -> "
                   f"{rw['realtime_factor']:.0f}x", flush=True)
     out["load_after"] = [round(x, 2) for x in os.getloadavg()]
     print(f"load average before {out['load_before']}, after {out['load_after']} "
