@@ -75,6 +75,8 @@ def backbone(mpar, m, kappa):
     for f in range(2):
         b = FOAM0 + f * NFOAM
         wgt = 1.0 - chi if f == m else chi
+        if wgt == 0.0:
+            continue        # no share (chi = 0: CF-Issa's set): skip its exp, same sums
         e = math.exp(-kappa / mpar[b + B_K1])
         q += wgt * (mpar[b + B_Q0] + mpar[b + B_Q1] * (1.0 - e) + mpar[b + B_KP] * kappa)
         dq += wgt * (mpar[b + B_Q1] / mpar[b + B_K1] * e + mpar[b + B_KP])
