@@ -109,7 +109,7 @@ def main(argv=None) -> int:
             def stop_after_peak(name, doc):
                 # a stop asked between segments is cleared when the next starts: ask
                 # at the return's first data chunk
-                if name == "samples" and doc.get("step") == "return":
+                if name == "samples" and str(doc.get("step", "")).startswith("return"):
                     engine.rig.request_stop()
             engine.subscribe(stop_after_peak)
 

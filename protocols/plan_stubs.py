@@ -88,15 +88,15 @@ def switch(name: str, value):
 
 
 def segment(name: str, role: str, waveforms: dict, settle=None, settle_max_s: float = 0.0,
-            to_start_s: float | None = None):
+            to_start_s: float | None = None, to_start_axes=None):
     """Run rig time: {axis: waveform}; role is preload | ramp | peak | return | jog.
 
-    `to_start_s`: every axis moves from its present setpoint to the reference (0)
-    over that waveform time (the SOP's return to the start positions).
-    Answer: a SegmentOutcome."""
+    `to_start_s`: every axis (or those in `to_start_axes`) moves from its present
+    setpoint to the reference (0) over that waveform time (the SOP's return to the
+    start positions). Answer: a SegmentOutcome."""
     return (yield Msg("segment", {"name": name, "role": role, "waveforms": waveforms,
                                   "settle": settle, "settle_max_s": settle_max_s,
-                                  "to_start_s": to_start_s}))
+                                  "to_start_s": to_start_s, "to_start_axes": to_start_axes}))
 
 
 def jog(axis: str, delta: float, duration_s: float = 1.0):

@@ -44,6 +44,10 @@ BSJ_FLEXION_ARM_DEG = 110.0
 #: encoder counts of it for 0.05 s.
 RETURN_S = 10.0
 RETURN_SETTLE = ("all", 10.0, 0.05)
+#: SOP 13's first move: VL alone back to its start height over this waveform time
+#: (the other axes keep the test's control), then within 1 um (10 counts) for 0.05 s.
+LIFT_S = 10.0
+LIFT_SETTLE = ("SI", 1e-6, 0.05)
 
 
 def sample_id(day: date | None = None, number: int = 1, face: str = "A") -> str:
@@ -183,8 +187,24 @@ def peak_hold(peak_n: float):
 
 
 def return_to_start():
-    """SOP 13: every axis in displacement control back to its start position."""
-    yield from ps.step("return", "13", "all axes return to their start positions")
+    """SOP 13: every axis back to its start position, VL first.
+
+    VL goes back to its start height in displacement control while the other axes
+    keep the test's control (FC: zero load, BSJ: held), so the cage leaves the foam
+    before anything else moves; then every axis in displacement control goes to its
+    start. Why not all at once (the SOP's text gives no order): a cage embedded in
+    crushed foam and turned back while still loaded is pulled sideways through it;
+    on the SPH sandwich (FC, 6 per edge, 4 kN, 12.8 deg) the load cell read 1 kN of
+    Fx (its capacity) with 0.6 kN of Fz still on, and the run aborted (the SPH's own
+    answer at each re-solve, not the proxy's extrapolation). A laboratory unloads
+    and lifts the indenter first, then returns the rotations (SOP 13: "the test ends
+    and all axes return to their start positions ... jog the base plate to separate
+    specimen and indenter")."""
+    yield from ps.step("return", "13", "VL back to its start height, then all axes return to "
+                                       "their start positions")
+    yield from ps.set_mode("SI", "displacement")
+    yield from ps.segment("return VL", "return", {}, LIFT_SETTLE, SETTLE_MAX_S,
+                          to_start_s=LIFT_S, to_start_axes=("SI",))
     for ax in AXES:
         yield from ps.set_mode(ax, "displacement")
     res = yield from ps.segment("return", "return", {}, RETURN_SETTLE, SETTLE_MAX_S,

@@ -398,7 +398,8 @@ class RunEngine:
         if k.get("to_start_s"):
             sp = self.rig.setpoints()
             for a, ax in enumerate(AXES):
-                waveforms[ax] = move(sp[a], 0.0, k["to_start_s"])
+                if k.get("to_start_axes") is None or ax in k["to_start_axes"]:
+                    waveforms[ax] = move(sp[a], 0.0, k["to_start_s"])
         name, role = k["name"], k["role"]
         res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"],
                                   self._chunk_emitter(name, role))
