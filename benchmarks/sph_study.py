@@ -73,6 +73,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trust-um", type=float, default=50.0)
     ap.add_argument("--no-adapt", action="store_true")
     ap.add_argument("--speed-fraction", type=float, default=None)
+    ap.add_argument("--cycle-hz", type=float, default=None,
+                    help="the rig's ramp rate as one cycle's frequency (Hz; default the SOP's "
+                         "0.0065): half of it is the 2x slower rig ramp")
     ap.add_argument("--tag", default="")
     ap.add_argument("--out", default=None, help="JSON path (default benchmarks/results/...)")
     ap.add_argument("--no-return", action="store_true",
@@ -114,7 +117,9 @@ def main(argv=None) -> int:
             engine.subscribe(stop_after_peak)
 
     t = time.perf_counter()
+    extra = {} if a.cycle_hz is None else {"cycle_hz": a.cycle_hz}
     s = run_sop(a.setup, specimen="sph", speedup=a.speedup, peak_n=a.peak_n, subscribers=(col,),
+                **extra,
                 rig_options={"specimen_options": {"sph_options": o}}, engine_hook=hook)
     wall = time.perf_counter() - t
     foam = seen["foam"]

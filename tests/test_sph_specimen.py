@@ -126,3 +126,28 @@ def test_hold_pacing_changes_how_fast_the_sph_settles_not_where(pacing):
                   sph_options=SphOptions(resolution=6, **kw))
         return [sp.respond(np.array([0, 0, -d, 0, 0, 0.0]))[2] for d in (6e-5, 1.2e-4)]
     assert forces(**pacing) == pytest.approx(forces(), rel=0.04)
+
+
+def test_a_cage_clear_of_the_foam_is_answered_without_sph_time():
+    """Lift-off and back (FC, 6 per edge): pressed 120 um in, the cage carries load;
+    lifted 200 um above the surface the SPH re-solve finds no particle within its
+    contact radius, and from then on poses that stay clear are answered zero with no
+    SPH step (free flight); pressed back to 120 um the SPH answers again, and the
+    foam, elastic at that depth, gives the first force within 3 % (contact noise of
+    this coarse model ~1 %, and the lift's unload-reload)."""
+    sp = make("sph", "CF-Issa", FixtureCoupling("fc"), resolution=6)
+    foam = sp.foam
+    down = np.array([0.0, 0.0, -1.2e-4, 0.0, 0.0, 0.0])
+    w_in = sp.respond(down)
+    assert w_in[2] > 10.0
+    sp.respond(np.array([0.0, 0.0, 2e-4, 0.0, 0.0, 0.0]))
+    assert foam._clearance(np.array([0.0, 0.0, 2e-4, 0, 0, 0])) > 0.0
+    steps = foam.sph_steps
+    for z, ry in ((3e-4, 0.0), (5e-4, 0.01), (8e-4, -0.02)):
+        w = sp.respond(np.array([0.0, 0.0, z, 0.0, ry, 0.0]))
+        assert np.all(w == 0.0)
+    assert foam.sph_steps == steps and foam.records[-1].steps == 0
+    w_back = sp.respond(down)
+    assert foam.sph_steps > steps and foam.records[-1].steps > 0
+    assert w_back[2] == pytest.approx(w_in[2], rel=0.03)
+    assert np.abs(sp.foam_block()[X_K:X_K + 36]).max() > 0.0    # the in-contact tangent back

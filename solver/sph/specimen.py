@@ -31,6 +31,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from solver.codes import (FOAM_PROXY, NX_STATE, X_FAILED, X_K, X_P0, X_TRUST_F, X_TRUST_R,
                           X_TRUST_T, X_W0)
@@ -41,11 +42,13 @@ from solver.registry import register
 from solver.specimen import Specimen
 
 from .bodies import cage, rotation_exp, rotation_log
+from .contact import particle_radius
 from .drivers import DAMPING_RATIO, SPEED_FRACTION, effective_wave_speed, quasi_static_damping
 from .errors import SimulationError
 from .geometry import foam_sandwich
 from .integrator import Simulation
 from .output import fields as sph_fields
+from .shapes import shape_sdf
 
 #: Particles per edge the rig's SPH specimen takes: below 6 the 12 mm side of the
 #: cage spans fewer than 3 particles; the upper end is then set by memory.
@@ -104,6 +107,10 @@ class SphOptions:
     settle_tolerance: float = 0.01       # window-to-window change, of max(|F|, jump_floor_n);
                                          # the next change is ~1/4 of it (geometric decay)
     ke_ratio_max: float = 0.05           # settled only below this kinetic/internal ratio
+    free_flight: bool = True             # out of contact (no particle within its contact
+                                         # radius of the cage, after a settled re-solve) the
+                                         # answer is exactly zero: move the cage without SPH
+                                         # time while it stays clear (`cage_clearance`)
 
 
 def check_options(o: SphOptions) -> None:
@@ -200,6 +207,24 @@ def secant_update(K: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
     return Ks * d[:, None] * d[None, :]
 
 
+@njit(cache=True)
+def cage_clearance(x, dx0, kind, par, pos, rot) -> float:
+    """Smallest gap (m) between the cage surface and any particle's contact radius
+    with the cage at (pos, rot): > 0 means no particle touches it (the contact law's
+    own test, solver/sph/bodies.py body_contacts)."""
+    best = math.inf
+    for i in range(x.shape[0]):
+        d0 = x[i, 0] - pos[0]
+        d1 = x[i, 1] - pos[1]
+        d2 = x[i, 2] - pos[2]
+        p0 = rot[0, 0] * d0 + rot[1, 0] * d1 + rot[2, 0] * d2
+        p1 = rot[0, 1] * d0 + rot[1, 1] * d1 + rot[2, 1] * d2
+        p2 = rot[0, 2] * d0 + rot[1, 2] * d1 + rot[2, 2] * d2
+        phi = shape_sdf(kind, par, p0, p1, p2)[0]
+        best = min(best, phi - particle_radius(dx0[i]))
+    return best
+
+
 @dataclass
 class ResolveRecord:
     """One re-solve: the cage pose (m, rad), the SPH wrench (N, N.m), the proxy's
@@ -266,6 +291,9 @@ class SphFoam:
         self._next_kn = 1
         self._state_calls = 0
         self._force_fraction = self.options.trust_force_fraction
+        # out of contact: the last in-contact tangent and trust radii, kept for the
+        # re-solve that meets the foam again (None while in contact)
+        self._free = None
 
     def _path(self, t: float):
         """Prescribed cage pose at SPH time t: linear from _from to _to over [_t0, _t1]."""
@@ -317,6 +345,21 @@ class SphFoam:
         K = block[X_K:X_K + 36].reshape(6, 6).copy()
         predicted = w_old - K @ (cage_pose - p_old)
         steps0 = self.sim.steps
+        reentry = self._free is not None
+        if reentry:
+            clear = self._clearance(cage_pose)
+            if clear > 0.0:
+                # still clear of the foam: no particle can touch the cage at this pose,
+                # so the quasi-static answer is zero; no SPH time passes
+                self._place(cage_pose)
+                self._fly(block, cage_pose, clear)
+                self._notify(self._record(cage_pose, np.zeros(6), -predicted, 0, 0, 0.0, t_wall))
+                return
+            # back in contact: start from the last in-contact tangent and region (a
+            # secant across the free flight would mix the gap into the stiffness)
+            K, trust_t, trust_r = self._free
+            block[X_TRUST_T], block[X_TRUST_R] = trust_t, trust_r
+            self._free = None
         try:
             w, windows, ke = self._equilibrate(cage_pose)
         except SimulationError as err:
@@ -325,26 +368,68 @@ class SphFoam:
             self.wall_s += time.perf_counter() - t_wall
             return
         jump = w - predicted
-        K = secant_update(K, cage_pose - p_old, -(w - w_old))
+        if o.free_flight:
+            clear = self._clearance(cage_pose)
+            if clear > 0.0:
+                # the foam let go of the cage in this move (lift-off)
+                self._free = (K, float(block[X_TRUST_T]), float(block[X_TRUST_R]))
+                self._fly(block, cage_pose, clear)
+                self._notify(self._record(cage_pose, w, jump, self.sim.steps - steps0, windows,
+                                          ke, t_wall))
+                return
+        if not reentry:
+            K = secant_update(K, cage_pose - p_old, -(w - w_old))
         block[X_P0:X_P0 + 6] = cage_pose
         block[X_W0:X_W0 + 6] = w
         block[X_K:X_K + 36] = K.ravel()
-        if o.adapt:
+        if o.adapt and not reentry:
             self._size_region(block, jump, w)
         block[X_TRUST_F] = self._force_fraction * max(float(np.linalg.norm(w[:3])),
                                                       o.jump_floor_n)
-        wall = time.perf_counter() - t_wall
-        self.wall_s += wall
-        rec = ResolveRecord(cage_pose.copy(), w.copy(), jump, self.sim.steps - steps0, windows,
-                            ke, wall)
-        self.records.append(rec)
+        rec = self._record(cage_pose, w, jump, self.sim.steps - steps0, windows, ke, t_wall)
         if abs(w[2]) > o.jump_floor_n:
             self.max_ke_ratio = max(self.max_ke_ratio, ke)
         while w[2] >= 1000.0 * self._next_kn:
             self._snapshot(f"{self._next_kn} kN", w[2], cage_pose)
             self._next_kn += 1
+        self._notify(rec)
+
+    def _notify(self, rec) -> None:
         if self.on_resolve is not None:
             self.on_resolve(self, rec)
+
+    def _record(self, pose, w, jump, steps, windows, ke, t_wall) -> ResolveRecord:
+        wall = time.perf_counter() - t_wall
+        self.wall_s += wall
+        rec = ResolveRecord(pose.copy(), w.copy(), jump, steps, windows, ke, wall)
+        self.records.append(rec)
+        return rec
+
+    def _clearance(self, pose) -> float:
+        """`cage_clearance` (m) of the present particles with the cage at `pose`."""
+        b, p = self.body, self.sim.p
+        return float(cage_clearance(p.x, p.dx0, b.shape, b.par, np.asarray(pose[:3], float),
+                                    rotation_exp(pose[3:])))
+
+    def _place(self, pose) -> None:
+        """Put the SPH cage at `pose` at rest, without SPH time (it touches nothing)."""
+        self._from, self._to = pose.copy(), pose.copy()
+        self._t0 = self._t1 = self.sim.t
+        self.body.position = np.array(pose[:3], dtype=float)
+        self.body.rotation = rotation_exp(pose[3:])
+        self.body.velocity = np.zeros(3)
+        self.body.omega = np.zeros(3)
+
+    def _fly(self, block, pose, clear: float) -> None:
+        """Proxy block for a cage clear of the foam by `clear` (m): zero wrench and
+        tangent, a region no cage point can leave by more than half the gap (the
+        rotation radius is the cage's bounding radius)."""
+        block[X_P0:X_P0 + 6] = pose
+        block[X_W0:X_W0 + 6] = 0.0
+        block[X_K:X_K + 36] = 0.0
+        block[X_TRUST_T] = 0.5 * clear
+        block[X_TRUST_R] = 0.5 * clear / float(self.body.par[7])
+        block[X_TRUST_F] = 0.0
 
     def _size_region(self, block, jump, w) -> None:
         o = self.options
