@@ -17,9 +17,11 @@ def _tilt_about_y_deg(body) -> float:
 
 @pytest.fixture(scope="module")
 def ramps():
-    # 8 particles per edge (2.8 mm spacing): coarse, but enough for the directions
-    # and balances checked here; 1500 N takes the 20 PCF half past yield.
-    kw = dict(max_force=1500.0, family="CF-Issa", resolution=8, edge=22.4e-3, samples=10)
+    # 6 particles per edge (3.7 mm spacing, the rig's smallest SPH specimen): coarse,
+    # but enough for the directions and balances checked here, at a third of the cost
+    # of 8 per edge (cost ~ particles x steps ~ N^4; CI time); 1500 N takes the
+    # 20 PCF half past yield.
+    kw = dict(max_force=1500.0, family="CF-Issa", resolution=6, edge=22.4e-3, samples=10)
     return {"free": cage_force_ramp(locked=FREE, **kw),
             "no_rotation": cage_force_ramp(locked=NO_ROTATION, **kw)}
 
@@ -28,8 +30,9 @@ def test_free_cage_tilts_into_the_weaker_foam(ramps):
     r = ramps["free"]
     body = r.sim.bodies[0]
     # 20 PCF lies at x < 0 (default weak_side): lowering that edge is a negative
-    # rotation about y.
-    assert _tilt_about_y_deg(body) < -1.0
+    # rotation about y. Measured: -1.03 deg at 6 per edge; a symmetric block stays
+    # below 1e-6 deg (tests/test_study.py), so half a degree is the weak side's doing.
+    assert _tilt_about_y_deg(body) < -0.5
     # Quasi-static: the foam carries the applied load (contact Fz within 5 %) and no
     # moment (free rotation), and the kinetic energy stays small.
     w = np.asarray(r.history.arrays()["wrench"][-1])
