@@ -9,7 +9,7 @@ control parameters per setup (5), event monitor +/-9 mm on VL (9), the linear ra
 0.0065 Hz to 4 kN (6; one cycle = the ramp, 153.8 s), a hold at the peak until VL
 settles (ours: it makes the peak independent of the waveform speed-up; the
 laboratory's rig holds the stop pose, SOP 8), and the return of all axes to their
-start positions (13).
+start positions (13; VL first, see `return_to_start`).
 
 FC: every axis in force control, VL follows the ramp and the other five hold zero
 load. BSJ: VL in force control, every other axis in displacement control holding
