@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from solver.sph.contact import contact_force
+from solver.sph import neighbours
 from solver.sph.forces import accelerations
 
 SIGMA = 21.0 / (16.0 * math.pi)           # Wendland C2, 3D
@@ -18,8 +19,21 @@ def pair(u):
     v = np.array([[u, 0.0, 0.0], [0.0, 0.0, 0.0]])
     n = 2
     return dict(x=x, v=v, mass=np.full(n, 2e-6), rho=np.full(n, 300.0), h=np.full(n, 1.3e-3),
-                srho2=np.zeros((n, 6)), csound=np.full(n, 500.0),
-                start=np.array([0, 1, 2], dtype=np.int64), index=np.array([1, 0], dtype=np.int64))
+                srho2=np.zeros((n, 6)), csound=np.full(n, 500.0), dx0=np.full(n, 1e-3),
+                rstress=np.zeros((n, 6)), has_r=np.zeros(n, dtype=np.bool_),
+                nl=_pair_list(x, 1.3e-3))
+
+
+def _pair_list(x, h):
+    """The solver's half list of the two particles (kept in their order)."""
+    order, nl = neighbours.build(x, h, 0.0)
+    assert list(order) == [0, 1] and nl.index.size == 1
+    return nl
+
+
+def _acc(p, alpha, beta, acc):
+    accelerations(p["x"], p["v"], p["mass"], p["rho"], p["h"], p["dx0"], p["srho2"],
+                  p["rstress"], p["has_r"], p["csound"], p["nl"], alpha, beta, 4, acc)
 
 
 def monaghan_acceleration_x(p, alpha, beta):
@@ -40,8 +54,7 @@ def monaghan_acceleration_x(p, alpha, beta):
 def test_two_particle_viscosity_is_monaghans(alpha, beta):
     p = pair(2.0)
     acc = np.zeros((2, 3))
-    accelerations(p["x"], p["v"], p["mass"], p["rho"], p["h"], p["srho2"], p["csound"],
-                  p["start"], p["index"], alpha, beta, acc)
+    _acc(p, alpha, beta, acc)
     expect = monaghan_acceleration_x(p, alpha, beta)
     assert expect < 0.0                           # it brakes the approach
     # fast-math reassociation moves the sum by round-off only
@@ -53,8 +66,7 @@ def test_two_particle_viscosity_is_monaghans(alpha, beta):
 def test_receding_particles_feel_no_viscosity():
     p = pair(-2.0)
     acc = np.ones((2, 3))
-    accelerations(p["x"], p["v"], p["mass"], p["rho"], p["h"], p["srho2"], p["csound"],
-                  p["start"], p["index"], 1.0, 2.0, acc)
+    _acc(p, 1.0, 2.0, acc)
     assert np.abs(acc).max() == 0.0
 
 

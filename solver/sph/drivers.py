@@ -28,6 +28,7 @@ from .bodies import cage, flat_punch, sharp_punch
 from .errors import SimulationError, SPHInputError
 from .geometry import Model, check_positive, foam_sandwich, indentation_prism
 from .integrator import Simulation
+from .numerics import Numerics
 
 #: Indenter speed over the specimen's effective P-wave speed. 0.002 keeps the
 #: confined-compression check within 2.4 % of the single-element curve.
@@ -166,8 +167,10 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
            seed: int = 0, resolution: int = 12, depth_step: float = 2e-3,
            max_depth: float = 10e-3, friction: float = 0.15, speed_fraction: float = SPEED_FRACTION,
            damping_ratio: float = DAMPING_RATIO, hold_fraction: float = HOLD_FRACTION,
-           samples_per_step: int = 40, on_sample: Callable | None = None) -> RunResult:
-    """Run the chapter-3 indentation protocol; depths in m, forces in N."""
+           samples_per_step: int = 40, on_sample: Callable | None = None,
+           numerics: Numerics | None = None) -> RunResult:
+    """Run the chapter-3 indentation protocol; depths in m, forces in N; `numerics`
+    replaces the solver defaults (benchmarks/indent_hold.py varies the viscosity)."""
     if tip not in TIPS:
         raise SPHInputError("tip", tip, " | ".join(TIPS))
     depth_step = check_positive("depth_step", depth_step, "m")
@@ -183,7 +186,8 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
     body = make((0.0, 0.0, 0.0), friction=friction,
                 path=lambda t: (np.array([0.0, 0.0, -depth(t)]), np.eye(3)))
     sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
-                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
+                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio),
+                     numerics=numerics)
     total = (max_depth / depth_step) * ramp * (1.0 + hold_fraction)
     every = max(1, int(ramp / sim.dt / samples_per_step))
     hist = History()

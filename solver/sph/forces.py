@@ -1,8 +1,10 @@
 """The two SPH pair passes: velocity gradient (with continuity) and accelerations.
 
 Notation: r = x_i - x_j, h_ij = (h_i + h_j) / 2, grad_i W_ij = F r with
-F = (dW/dr)/r, V_j = m_j / rho_j. Sources j are the real particles and, in a second
-call, the wall ghosts (ghosts.py), which complete the kernel next to walls.
+F = (dW/dr)/r, V_j = m_j / rho_j. Sources j are the real particles, over the half
+neighbour list (neighbours.py: each pair once, its terms added to both particles,
+which the antisymmetry of grad W allows), and, in a second call, the wall ghosts
+(ghosts.py), which complete the kernel next to walls (a gather over the cross list).
 
 Velocity gradient (L_ab = d v_a / d x_b), with the optional kernel-gradient
 correction (Randles-Libersky / Bonet-Lok) that makes it exact for linear fields,
@@ -22,7 +24,14 @@ corrected: a corrected (pair-averaged B) form under-stresses the particle layer
 next to a truncation, and a crushing foam then localises away from it.
 
 The passes compile with fast-math flags that let LLVM vectorise (reassociation,
-contraction) but keep NaN/inf semantics, so blow-ups stay detectable.
+contraction) but keep NaN/inf semantics, so blow-ups stay detectable. Sums are
+taken in a fixed order (row chunks, not threads), so a run does not depend on the
+thread count; against the full-list gather of before it agrees to round-off.
+
+Measured at 32^3 (benchmark case, 2 threads, shared machine, same session): the
+half-list acceleration pass costs 0.39x the full-list gather; the velocity-gradient
+pass, which scatters 15 sums per pair, costs about the same as its gather
+(0.9-1.06x), the pair's arithmetic there being what the half list halves least.
 """
 from __future__ import annotations
 
@@ -112,17 +121,18 @@ def finish_gradient(sums, correct, L):
 
 
 @njit(cache=True, inline="always")
-def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, alpha, beta):
-    """Acceleration (m/s^2) of target i due to source j from stress and viscosity;
-    zero outside the support. Indices, not row views, are passed: a view per pair
-    costs more than the pair."""
+def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alpha, beta):
+    """(sigma_i/rho_i^2 + sigma_j/rho_j^2 - Pi_ij I) . grad_i W_ij (m^4/(kg s^2)):
+    times m_j the acceleration of target i due to source j, times -m_i that of j on
+    i's behalf (the term is antisymmetric in the pair); zero outside the support.
+    Indices, not row views, are passed: a view per pair costs more than the pair."""
     r0 = x[i, 0] - xs[j, 0]
     r1 = x[i, 1] - xs[j, 1]
     r2 = x[i, 2] - xs[j, 2]
     rr = r0 * r0 + r1 * r1 + r2 * r2
     inv_h = 2.0 / (h[i] + hs[j])
     q = math.sqrt(rr) * inv_h
-    fw = ms[j] * dw_dr_over_r_inv(q, inv_h)
+    fw = dw_dr_over_r_inv(q, inv_h)
     vr = min(0.0, (v[i, 0] - vs[j, 0]) * r0 + (v[i, 1] - vs[j, 1]) * r1
              + (v[i, 2] - vs[j, 2]) * r2)
     # Monaghan viscosity, branch-free: zero unless approaching (vr < 0)
@@ -134,7 +144,7 @@ def _pair_acc(i, x, v, h, rho, srho2, csound, j, xs, vs, ms, hs, rhos, ss, cs, a
     t3 = srho2[i, 3] + ss[j, 3]
     t4 = srho2[i, 4] + ss[j, 4]
     t5 = srho2[i, 5] + ss[j, 5]
-    # Voigt (xx, yy, zz, xy, yz, zx) times r, weighted by m_j F
+    # Voigt (xx, yy, zz, xy, yz, zx) times r, weighted by F
     return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
@@ -172,68 +182,189 @@ def _pair_art(i, j, x, h, dx0, rstress, n_exp):
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def accelerations(x, v, mass, rho, h, srho2, csound, start, index, alpha, beta, acc):
-    """Write the SPH acceleration (n, 3, m/s^2) from stress and viscosity of the real
-    neighbours; srho2 (n, 6): sigma / rho^2 (Voigt); csound (n,) m/s."""
-    for i in prange(x.shape[0]):
-        a0 = a1 = a2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, index[k], x, v, mass, h, rho,
-                                   srho2, csound, alpha, beta)
-            a0 += c0
-            a1 += c1
-            a2 += c2
-        acc[i, 0] = a0
-        acc[i, 1] = a1
-        acc[i, 2] = a2
+@njit(cache=True, parallel=True)
+def _merge_overflow(chunk_lo, chunk_top, off, ov, out, ncol):
+    """Add every chunk's overflow rows (written past its end) into out, in chunk order."""
+    nch = chunk_lo.shape[0] - 1
+    for c in prange(nch):
+        lo, hi = chunk_lo[c], chunk_lo[c + 1]
+        for c2 in range(c):
+            a = max(lo, chunk_lo[c2 + 1])
+            b = min(hi, chunk_top[c2])
+            base = off[c2] - chunk_lo[c2 + 1]
+            for i in range(a, b):
+                for col in range(ncol):
+                    out[i, col] += ov[base + i, col]
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def accelerations_with_art(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
-                           alpha, beta, n_exp, acc):
-    """`accelerations` plus the artificial stress (rstress (n, 6): R / rho^2; has_r
-    (n,) bool: the particle carries one), fused into the same pair loop (a separate
-    pass or a serial scatter cost more); used only when some particle is in tension."""
-    for i in prange(x.shape[0]):
-        a0 = a1 = a2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, x, v, mass, h, rho,
-                                   srho2, csound, alpha, beta)
-            d0, d1, d2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
-            mj_on = mass[j] if (has_r[i] or has_r[j]) else 0.0
-            d0 *= mj_on
-            d1 *= mj_on
-            d2 *= mj_on
-            a0 += c0 + d0
-            a1 += c1 + d1
-            a2 += c2 + d2
-        acc[i, 0] = a0
-        acc[i, 1] = a1
-        acc[i, 2] = a2
+def _gradient_half(x, v, h, vols, start, index, chunk_lo, chunk_top, off, ov, out):
+    nch = chunk_lo.shape[0] - 1
+    for c in prange(nch):
+        lo, hi = chunk_lo[c], chunk_lo[c + 1]
+        for i in range(lo, hi):
+            for col in range(NVG):
+                out[i, col] = 0.0
+        for r in range(off[c], off[c + 1]):
+            for col in range(NVG):
+                ov[r, col] = 0.0
+        base = off[c] - hi
+        for i in range(lo, hi):
+            xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+            vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
+            hi_ = h[i]
+            vi = vols[i]
+            l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
+            m00 = m11 = m22 = m01 = m12 = m20 = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                r0 = xi0 - x[j, 0]
+                r1 = xi1 - x[j, 1]
+                r2 = xi2 - x[j, 2]
+                inv_h = 2.0 / (hi_ + h[j])
+                q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
+                f = -dw_dr_over_r_inv(q, inv_h)
+                u0 = (vi0 - v[j, 0]) * f
+                u1 = (vi1 - v[j, 1]) * f
+                u2 = (vi2 - v[j, 2]) * f
+                # the pair's products, the same for both sides up to the source volume:
+                # (v_j - v_i) (x) grad_j W = (v_i - v_j) (x) grad_i W
+                p00 = u0 * r0
+                p01 = u0 * r1
+                p02 = u0 * r2
+                p10 = u1 * r0
+                p11 = u1 * r1
+                p12 = u1 * r2
+                p20 = u2 * r0
+                p21 = u2 * r1
+                p22 = u2 * r2
+                q00 = f * r0 * r0
+                q11 = f * r1 * r1
+                q22 = f * r2 * r2
+                q01 = f * r0 * r1
+                q12 = f * r1 * r2
+                q20 = f * r2 * r0
+                vj = vols[j]
+                l00 += vj * p00
+                l01 += vj * p01
+                l02 += vj * p02
+                l10 += vj * p10
+                l11 += vj * p11
+                l12 += vj * p12
+                l20 += vj * p20
+                l21 += vj * p21
+                l22 += vj * p22
+                m00 += vj * q00
+                m11 += vj * q11
+                m22 += vj * q22
+                m01 += vj * q01
+                m12 += vj * q12
+                m20 += vj * q20
+                if j < hi:
+                    o = out
+                    row = j
+                else:
+                    o = ov
+                    row = base + j
+                o[row, 0] += vi * p00
+                o[row, 1] += vi * p01
+                o[row, 2] += vi * p02
+                o[row, 3] += vi * p10
+                o[row, 4] += vi * p11
+                o[row, 5] += vi * p12
+                o[row, 6] += vi * p20
+                o[row, 7] += vi * p21
+                o[row, 8] += vi * p22
+                o[row, 9] += vi * q00
+                o[row, 10] += vi * q11
+                o[row, 11] += vi * q22
+                o[row, 12] += vi * q01
+                o[row, 13] += vi * q12
+                o[row, 14] += vi * q20
+            out[i, 0] += l00
+            out[i, 1] += l01
+            out[i, 2] += l02
+            out[i, 3] += l10
+            out[i, 4] += l11
+            out[i, 5] += l12
+            out[i, 6] += l20
+            out[i, 7] += l21
+            out[i, 8] += l22
+            out[i, 9] += m00
+            out[i, 10] += m11
+            out[i, 11] += m22
+            out[i, 12] += m01
+            out[i, 13] += m12
+            out[i, 14] += m20
 
 
-@njit(cache=True)
-def artificial_scatter(x, mass, h, dx0, rstress, has_r, active, start, index, n_exp, acc):
-    """Add the artificial-stress accelerations (m/s^2) of every pair in which a
-    particle of `active` (the rows with has_r) takes part, each pair once, both sides.
-    Serial: cheaper than a full pair pass while few particles are in tension."""
-    for i in active:
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if has_r[j] and j < i:
-                continue  # this pair is added from j
-            c0, c1, c2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
-            mj = mass[j]
-            acc[i, 0] += mj * c0
-            acc[i, 1] += mj * c1
-            acc[i, 2] += mj * c2
-            # reaction on j: grad_j W = -grad_i W, with the source mass m_i
+def gradient_pairs(x, v, h, vols, nl, out):
+    """Raw velocity-gradient and moment sums (out (n, NVG), overwritten) over the real
+    neighbours of the half list `nl` (neighbours.NeighbourList), each pair once;
+    vols = m / rho (m^3). The wall ghosts are added after by `gradient_sums`."""
+    _gradient_half(x, v, h, vols, nl.start, nl.index, nl.chunk_lo, nl.chunk_top,
+                   nl.overflow_off, nl.overflow, out)
+    _merge_overflow(nl.chunk_lo, nl.chunk_top, nl.overflow_off, nl.overflow, out, NVG)
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
+                        chunk_lo, chunk_top, off, alpha, beta, art, n_exp, ov, acc):
+    nch = chunk_lo.shape[0] - 1
+    for c in prange(nch):
+        lo, hi = chunk_lo[c], chunk_lo[c + 1]
+        for i in range(lo, hi):
+            acc[i, 0] = 0.0
+            acc[i, 1] = 0.0
+            acc[i, 2] = 0.0
+        for r in range(off[c], off[c + 1]):
+            ov[r, 0] = 0.0
+            ov[r, 1] = 0.0
+            ov[r, 2] = 0.0
+        base = off[c] - hi
+        for i in range(lo, hi):
+            a0 = a1 = a2 = 0.0
             mi = mass[i]
-            acc[j, 0] -= mi * c0
-            acc[j, 1] -= mi * c1
-            acc[j, 2] -= mi * c2
+            ri = has_r[i]
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                g0, g1, g2 = _pair_term(i, x, v, h, rho, srho2, csound, j, x, v, h, rho, srho2,
+                                        csound, alpha, beta)
+                if art and (ri or has_r[j]):
+                    d0, d1, d2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
+                    g0 += d0
+                    g1 += d1
+                    g2 += d2
+                mj = mass[j]
+                a0 += mj * g0
+                a1 += mj * g1
+                a2 += mj * g2
+                # reaction on j: grad_j W = -grad_i W, with the source mass m_i
+                if j < hi:
+                    acc[j, 0] -= mi * g0
+                    acc[j, 1] -= mi * g1
+                    acc[j, 2] -= mi * g2
+                else:
+                    ov[base + j, 0] -= mi * g0
+                    ov[base + j, 1] -= mi * g1
+                    ov[base + j, 2] -= mi * g2
+            acc[i, 0] += a0
+            acc[i, 1] += a1
+            acc[i, 2] += a2
+
+
+def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, nl, alpha, beta,
+                  n_exp, acc):
+    """Write the SPH acceleration (n, 3, m/s^2) from stress, viscosity and (where a
+    particle of the pair carries one, has_r) the artificial stress, over the real
+    neighbours of the half list `nl`, each pair once and to both sides, so linear
+    momentum is kept pair by pair. srho2, rstress (n, 6): sigma / rho^2 and R / rho^2
+    (Voigt); csound (n,) m/s; n_exp: the artificial-stress exponent."""
+    art = bool(has_r.any())
+    _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, nl.start,
+                        nl.index, nl.chunk_lo, nl.chunk_top, nl.overflow_off, alpha, beta, art,
+                        n_exp, nl.overflow, acc)
+    _merge_overflow(nl.chunk_lo, nl.chunk_top, nl.overflow_off, nl.overflow, acc, 3)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -253,9 +384,10 @@ def ghost_accelerations(x, v, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, c
             out[i, wl, 2] = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            c0, c1, c2 = _pair_acc(i, x, v, h, rho, srho2, csound, j, xg, vg, mg, hg, rhog, sg,
-                                   cg, alpha, beta)
+            c0, c1, c2 = _pair_term(i, x, v, h, rho, srho2, csound, j, xg, vg, hg, rhog, sg,
+                                    cg, alpha, beta)
             wl = wall_of[j]
-            out[i, wl, 0] += c0
-            out[i, wl, 1] += c1
-            out[i, wl, 2] += c2
+            mj = mg[j]
+            out[i, wl, 0] += mj * c0
+            out[i, wl, 1] += mj * c1
+            out[i, wl, 2] += mj * c2

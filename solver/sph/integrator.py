@@ -1,7 +1,8 @@
 """The explicit solver: one `Simulation` advancing particles, walls and bodies in time.
 
 A step (symplectic Euler, velocities at the start of the step drive the strain):
- 1. rebuild the neighbour list (and re-sort by cell) only when the skin is used up;
+ 1. rebuild the neighbour list (and re-sort by cell) only when a pair could be missing
+    (neighbours.NeighbourList.needs_rebuild: the skin, then the fast particles);
  2. velocity gradient over real neighbours and wall ghosts (forces, ghosts);
  3. density, h, objective stress update, artificial stress (stress.update_particles);
  4. accelerations from stress, viscosity, artificial stress (forces.accelerations);
@@ -26,8 +27,8 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import (NVG, accelerations, accelerations_with_art, artificial_scatter,
-                     finish_gradient, ghost_accelerations, gradient_sums)
+from .forces import (NVG, accelerations, finish_gradient, ghost_accelerations, gradient_pairs,
+                     gradient_sums)
 from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
@@ -38,12 +39,6 @@ from .stress import update_particles
 #: Below this many particles a step runs on one thread: the parallel launches cost
 #: more than they save, and far more when another process holds a core.
 SERIAL_BELOW = 4096
-
-#: Below this fraction of particles in tension, the artificial stress is added by a
-#: serial scatter over them instead of inside the (then slower) full pair pass.
-#: Measured at 32^3 on 2 threads: the fused pass costs ~12 ms more than the plain
-#: one, the scatter ~0.7 ms per 2.5 % of particles in tension; even.
-SPARSE_TENSION = 0.35
 
 #: Per-chunk outputs of `advance`.
 A_DISP2, A_KE, A_DT, A_NONFINITE, A_ESCAPED, A_HMAX, A_FASTEST = range(7)
@@ -193,7 +188,6 @@ class Simulation:
         self.gstart, self.gindex = neighbours.cross_pairs(self.p.x, self.ghosts.x, self.nl.cutoff)
         # the ghost passes visit only the rows next to a wall: a pass over all rows
         # would put most of the work on the thread that holds the bottom layers
-        self.rows = np.arange(self.p.n)
         self.ghost_rows = np.flatnonzero(np.diff(self.gstart))
         self.aw[:] = 0.0
 
@@ -221,8 +215,7 @@ class Simulation:
         p, t, g = self.p, self.table, self.ghosts
         self._packed_walls = walls_mod.pack(self.walls)
         self._mirror_kinematics()
-        gradient_sums(p.x, p.v, p.h, p.x, p.v, p.mass / p.rho, p.h, self.rows, self.nl.start,
-                      self.nl.index, True, self.gsum)
+        gradient_pairs(p.x, p.v, p.h, p.mass / p.rho, self.nl, self.gsum)
         if g.n:
             gradient_sums(p.x, p.v, p.h, g.x, g.v, g.mass / g.rho, g.h, self.ghost_rows,
                           self.gstart, self.gindex, False, self.gsum)
@@ -237,20 +230,9 @@ class Simulation:
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
-        active = np.flatnonzero(self.has_r)
-        if 0 < active.size < SPARSE_TENSION * p.n:
-            accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
-                          self.nl.index, num.alpha, num.beta, self.acc)
-            artificial_scatter(p.x, p.mass, p.h, p.dx0, self.rstress, self.has_r, active,
-                               self.nl.start, self.nl.index, num.artificial_stress_exponent,
-                               self.acc)
-        elif active.size:
-            accelerations_with_art(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress,
-                                   self.has_r, self.csound, self.nl.start, self.nl.index,
-                                   num.alpha, num.beta, num.artificial_stress_exponent, self.acc)
-        else:
-            accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, self.nl.start,
-                          self.nl.index, num.alpha, num.beta, self.acc)
+        accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
+                      self.csound, self.nl, num.alpha, num.beta, num.artificial_stress_exponent,
+                      self.acc)
         power = 0.0
         if self.walls:
             g = self.ghosts
@@ -322,8 +304,10 @@ class Simulation:
             bad_step = self.steps
             good = self._restore()
             raise SimulationError(bad_step, fail.particle, fail.quantity, fail.detail, good)
-        max_disp = math.sqrt(float(a[:, A_DISP2].max())) + self._wall_shift()
-        if self.nl.needs_rebuild(float(a[:, A_HMAX].max()), max_disp):
+        shift = self._wall_shift()
+        max_disp = math.sqrt(float(a[:, A_DISP2].max())) + shift
+        check = (p.x, p.h, self._packed_walls[:2]) if num.defer_rebuild else (None, None, None)
+        if self.nl.needs_rebuild(float(a[:, A_HMAX].max()), max_disp, *check, shift):
             self._rebuild()
         if self.steps % num.checkpoint_every == 0:
             self._checkpoint()

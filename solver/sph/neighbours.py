@@ -1,13 +1,28 @@
-"""Neighbour search: particles sorted by cell, then a Verlet list with a skin.
+"""Neighbour search: particles sorted by cell, then a half Verlet list with a skin.
 
 The list holds every pair closer than `cutoff` = 2 h_max + skin at build time, in
-compressed-sparse-row form (`start`, `index`), both directions. It stays valid as
-long as 2 (largest displacement since the build) + 2 (growth of h_max) <= skin, so
-it is rebuilt only then (`NeighbourList.needs_rebuild`). Sorting rows by cell
-index keeps neighbours close in memory, which the pair passes depend on.
+compressed-sparse-row form (`start`, `index`), each pair once: row i lists only its
+neighbours j > i (a half list), so the pair passes evaluate a pair once and add it
+to both particles. It is certainly valid while 2 (largest displacement
+since the build) + 2 (growth of h_max) <= skin. Past that, a few fast particles
+(at a punch edge) used to force a rebuild of the whole list every few steps; now
+only those particles ("movers", past half the remaining skin) are checked, each
+against the build's cell grid: the list is rebuilt only once a mover has come
+within the kernel support of a particle it is not listed with, or comes near a
+wall (whose ghost list follows the simple rule), or once any particle has moved
+`MAX_DEFER_SKINS` skins (`NeighbourList.needs_rebuild`). So rebuild cost follows
+the particles that moved. Sorting rows by cell index keeps neighbours close
+in memory, which the pair passes depend on.
+
+The half passes scatter into j from several threads. Rows are cut into
+`PAIR_CHUNKS` contiguous chunks; a chunk owns its rows, and its writes to rows past
+its end (at most the list's bandwidth, a few cell layers) go to the chunk's own
+overflow rows, added in chunk order afterwards (`overflow_layout`). The chunk count
+is fixed, not the thread count, so results do not depend on the number of threads.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +32,13 @@ from numba import njit, prange
 MAX_CELLS = 1 << 22
 #: Cells per cutoff length of the particle grid (the list build's search cells).
 CELL_SPLIT = 2
+#: Row chunks of the half pair passes (see the module docstring): enough to keep 2-8
+#: threads busy; each adds about one list bandwidth of overflow rows.
+PAIR_CHUNKS = 8
+#: A list is rebuilt at the latest once a particle has moved this many skins since the
+#: build: keeps the movers' check (its search radius grows with the displacement)
+#: cheap and the cell order fresh.
+MAX_DEFER_SKINS = 4.0
 
 
 def cell_grid(x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -52,31 +74,39 @@ def cell_starts(cells_sorted, ncell):
     return start
 
 
+@njit(cache=True, inline="always")
+def _cell_xyz(c, nx, ny):
+    """Cell coordinates of the linear (z-major) cell index c."""
+    return c % nx, (c // nx) % ny, c // (nx * ny)
+
+
 @njit(cache=True, parallel=True)
 def _scan(x, cells, cstart, dims, reach, cutoff2, counts, offsets, index, fill):
-    """Count (fill=False) or write (fill=True) the neighbours of every particle,
+    """Count (fill=False) or write (fill=True) the neighbours j > i of every particle,
     searching `reach` cells each way. Cells along x are consecutive in the sorted
-    order, so each (z, y) row of the stencil is one contiguous run of candidates."""
+    order, so each (z, y) row of the stencil is one contiguous run of candidates;
+    rows sort by cell, so j > i lies in the half stencil z > cz, or z = cz and
+    y > cy, or the particle's own row from i + 1 on."""
     nx, ny, nz = dims[0], dims[1], dims[2]
     for i in prange(x.shape[0]):
-        c = cells[i]
-        cx = c % nx
-        cy = (c // nx) % ny
-        cz = c // (nx * ny)
+        cx, cy, cz = _cell_xyz(cells[i], nx, ny)
         x_lo = max(cx - reach, 0)
         x_hi = min(cx + reach, nx - 1)
         k = offsets[i] if fill else 0
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
-        for z in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
-            for y in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
+        for z in range(cz, min(cz + reach + 1, nz)):
+            y0 = cy if z == cz else max(cy - reach, 0)
+            for y in range(y0, min(cy + reach + 1, ny)):
                 row = (z * ny + y) * nx
                 j0, j1 = cstart[row + x_lo], cstart[row + x_hi + 1]
+                if z == cz and y == cy:
+                    j0 = i + 1
                 if fill:
                     for j in range(j0, j1):
                         rx = xi0 - x[j, 0]
                         ry = xi1 - x[j, 1]
                         rz = xi2 - x[j, 2]
-                        if rx * rx + ry * ry + rz * rz < cutoff2 and j != i:
+                        if rx * rx + ry * ry + rz * rz < cutoff2:
                             index[k] = j
                             k += 1
                 else:
@@ -85,7 +115,7 @@ def _scan(x, cells, cstart, dims, reach, cutoff2, counts, offsets, index, fill):
                         rx = xi0 - x[j, 0]
                         ry = xi1 - x[j, 1]
                         rz = xi2 - x[j, 2]
-                        k += (rx * rx + ry * ry + rz * rz < cutoff2) and j != i
+                        k += rx * rx + ry * ry + rz * rz < cutoff2
         if not fill:
             counts[i] = k
 
@@ -138,9 +168,78 @@ def cross_pairs(xt: np.ndarray, xs: np.ndarray, cutoff: float) -> tuple[np.ndarr
     return start, index
 
 
+@njit(cache=True)
+def _mover_check(x, x_ref, h, cells, cstart, dims, size, cutoff2, free2, wp, wn, wall_reach):
+    """0 while every particle that moved more than sqrt(free2) (m) since the build is
+    farther than `wall_reach` (m) from every wall plane and is listed with every
+    particle now inside its kernel support (|x_i - x_j| < h_i + h_j); 1 when a mover
+    is near a wall, 2 when a pair is missing. Candidates j come from the build's
+    cells around x_ref_i, reaching |x_ref_i - x_ref_j| <= h_i + h_j + d_i + d_j."""
+    n = x.shape[0]
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    d_max = 0.0
+    h_max = 0.0
+    for i in range(n):
+        d2 = ((x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
+              + (x[i, 2] - x_ref[i, 2]) ** 2)
+        d_max = max(d_max, d2)
+        h_max = max(h_max, h[i])
+    d_max = math.sqrt(d_max)
+    for i in range(n):
+        d2 = ((x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
+              + (x[i, 2] - x_ref[i, 2]) ** 2)
+        if d2 <= free2:
+            continue
+        for w in range(wp.shape[0]):
+            dw = ((x[i, 0] - wp[w, 0]) * wn[w, 0] + (x[i, 1] - wp[w, 1]) * wn[w, 1]
+                  + (x[i, 2] - wp[w, 2]) * wn[w, 2])
+            if dw < wall_reach:
+                return 1
+        reach = int(math.ceil((h[i] + h_max + math.sqrt(d2) + d_max) / size))
+        cx, cy, cz = _cell_xyz(cells[i], nx, ny)
+        x_lo = max(cx - reach, 0)
+        x_hi = min(cx + reach, nx - 1)
+        for z in range(max(cz - reach, 0), min(cz + reach + 1, nz)):
+            for y in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
+                row = (z * ny + y) * nx
+                for j in range(cstart[row + x_lo], cstart[row + x_hi + 1]):
+                    r2 = ((x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2
+                          + (x[i, 2] - x[j, 2]) ** 2)
+                    s = h[i] + h[j]
+                    if j != i and r2 < s * s:
+                        q2 = ((x_ref[i, 0] - x_ref[j, 0]) ** 2 + (x_ref[i, 1] - x_ref[j, 1]) ** 2
+                              + (x_ref[i, 2] - x_ref[j, 2]) ** 2)
+                        if q2 >= cutoff2:
+                            return 2
+    return 0
+
+
+def overflow_layout(start: np.ndarray, index: np.ndarray,
+                    nchunk: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chunk bounds (nchunk + 1,), the end of each chunk's reach (nchunk,: one past
+    the largest row it writes, at least its own end) and its overflow rows' offsets
+    (nchunk + 1,) for a half list: chunk c writes rows >= its end into overflow rows
+    off[c] .. off[c + 1]."""
+    n = start.size - 1
+    lo = (n * np.arange(nchunk + 1)) // nchunk
+    top = lo[1:].copy()
+    for c in range(nchunk):
+        seg = index[start[lo[c]]:start[lo[c + 1]]]
+        if seg.size:
+            top[c] = max(top[c], int(seg.max()) + 1)
+    off = np.zeros(nchunk + 1, dtype=np.int64)
+    np.cumsum(top - lo[1:], out=off[1:])
+    return lo.astype(np.int64), top.astype(np.int64), off
+
+
 @dataclass
 class NeighbourList:
-    """CSR neighbour list: neighbours of i are index[start[i]:start[i+1]]."""
+    """Half CSR neighbour list: the neighbours j > i of i are index[start[i]:start[i+1]]
+    (int32 rows: half the memory traffic of int64 in the gather-bound pair passes).
+
+    chunk_lo, chunk_top, overflow_off: the scatter layout (`overflow_layout`);
+    overflow: scratch rows (overflow_off[-1], NVG) the pair passes write into;
+    cells, cstart, dims, cell_size: the build's cell grid (for the movers' check)."""
 
     start: np.ndarray
     index: np.ndarray
@@ -148,18 +247,51 @@ class NeighbourList:
     skin: float
     h_max: float
     x_ref: np.ndarray
+    chunk_lo: np.ndarray
+    chunk_top: np.ndarray
+    overflow_off: np.ndarray
+    overflow: np.ndarray
+    cells: np.ndarray
+    cstart: np.ndarray
+    dims: np.ndarray
+    cell_size: float
 
-    def needs_rebuild(self, h_max: float, max_disp: float) -> bool:
-        """True when a pair closer than 2 h could be missing from the list."""
-        return 2.0 * max_disp + 2.0 * max(0.0, h_max - self.h_max) > self.skin
+    def needs_rebuild(self, h_max: float, max_disp: float, x: np.ndarray | None = None,
+                      h: np.ndarray | None = None, walls: tuple | None = None,
+                      wall_shift: float = 0.0) -> bool:
+        """True when a pair closer than h_i + h_j could be missing from the list.
+
+        h_max (m): the largest smoothing length now; max_disp (m): the largest particle
+        displacement since the build plus `wall_shift` (m, what the wall ghosts moved).
+        With the positions `x` (m), smoothing lengths `h` and the walls' (points,
+        normals) it checks the particles past the simple bound one by one (the module
+        docstring); without them it is the simple bound alone."""
+        used = 2.0 * max_disp + 2.0 * max(0.0, h_max - self.h_max)
+        if used <= self.skin:
+            return False
+        if x is None or max_disp - wall_shift > MAX_DEFER_SKINS * self.skin:
+            return True
+        # a particle moved less than `free` is within the simple bound with any other
+        free = 0.5 * (self.skin - 2.0 * max(0.0, h_max - self.h_max) - 2.0 * wall_shift)
+        if free <= 0.0:
+            return True
+        wp, wn = walls if walls is not None else (np.zeros((0, 3)), np.zeros((0, 3)))
+        # a mover this close to a wall may need a ghost the ghost list lacks
+        wall_reach = self.cutoff + max_disp + wall_shift
+        return _mover_check(x, self.x_ref, h, self.cells, self.cstart, self.dims,
+                            self.cell_size, self.cutoff ** 2, free * free, wp, wn,
+                            wall_reach) != 0
 
     @property
     def mean_neighbours(self) -> float:
-        return self.index.size / max(1, self.start.size - 1)
+        """Neighbours per particle (each pair counts for both)."""
+        return 2.0 * self.index.size / max(1, self.start.size - 1)
 
 
-def build(x: np.ndarray, h_max: float, skin: float) -> tuple[np.ndarray, NeighbourList]:
-    """Sort order by cell and the neighbour list of the sorted positions `x[order]`.
+def build(x: np.ndarray, h_max: float, skin: float,
+          width: int = 15) -> tuple[np.ndarray, NeighbourList]:
+    """Sort order by cell and the half neighbour list of the sorted positions `x[order]`;
+    `width`: columns of the scatter scratch (the widest pair pass's accumulators).
 
     The caller must reorder its particle arrays by `order` before using the list."""
     cutoff = 2.0 * h_max + skin
@@ -175,11 +307,14 @@ def build(x: np.ndarray, h_max: float, skin: float) -> tuple[np.ndarray, Neighbo
     cstart = cell_starts(cells, int(np.prod(dims)))
     n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
-    dummy = np.zeros(1, dtype=np.int64)
-    _scan(xs, cells, cstart, dims, reach, cutoff * cutoff, counts, dummy, dummy, False)
+    dummy = np.zeros(1, dtype=np.int32)
+    _scan(xs, cells, cstart, dims, reach, cutoff * cutoff, counts, counts, dummy, False)
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
-    index = np.empty(int(start[-1]), dtype=np.int64)
+    index = np.empty(int(start[-1]), dtype=np.int32)
     _scan(xs, cells, cstart, dims, reach, cutoff * cutoff, counts, start, index, True)
+    chunk_lo, chunk_top, off = overflow_layout(start, index, PAIR_CHUNKS)
     return order, NeighbourList(start=start, index=index, cutoff=cutoff, skin=skin,
-                                h_max=h_max, x_ref=xs)
+                                h_max=h_max, x_ref=xs, chunk_lo=chunk_lo, chunk_top=chunk_top,
+                                overflow_off=off, overflow=np.zeros((int(off[-1]), width)),
+                                cells=cells, cstart=cstart, dims=dims, cell_size=float(size))

@@ -31,6 +31,7 @@ class Numerics:
     artificial_stress: float
     artificial_stress_exponent: int
     kernel_correction: bool
+    defer_rebuild: bool
     contact_stiffness_factor: float
     contact_damping_ratio: float
     friction_stop_fraction: float
@@ -44,7 +45,7 @@ class Numerics:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "kernel_correction":
+            if f.name in ("kernel_correction", "defer_rebuild"):
                 if not isinstance(v, bool):
                     raise SPHInputError(f.name, v, "true | false")
                 continue
