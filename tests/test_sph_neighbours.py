@@ -7,7 +7,7 @@ the sort order must be by cell, and the cross list (particles to wall ghosts) mu
 match brute force too. The scatter layout must cover every row a chunk writes.
 """
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from solver.sph import neighbours
@@ -88,6 +88,7 @@ def _missing_pairs(x, h, order, nl):
     return int((inside & ~listed).sum())
 
 
+@settings(max_examples=40, deadline=None)  # each example is a 343-particle brute force
 @given(st.integers(0, 2 ** 31 - 1), st.integers(1, 12), st.floats(0.3, 3.0))
 def test_deferred_rebuild_never_misses_a_pair(seed, movers, skins):
     """A lattice whose few movers travel up to 3 skins in random directions: whenever
