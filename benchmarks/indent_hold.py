@@ -77,7 +77,8 @@ def main(argv=None) -> int:
     unknown = [v for v in names if v not in VARIANTS]
     if unknown:
         ap.error(f"--variants: unknown {unknown[0]!r}; one of {', '.join(VARIANTS)}")
-    if not 2.0 <= args.depth_mm <= 10.0 or abs(args.depth_mm / 2.0 - round(args.depth_mm / 2.0)) > 1e-9:
+    steps = args.depth_mm / 2.0
+    if not 2.0 <= args.depth_mm <= 10.0 or abs(steps - round(steps)) > 1e-9:
         ap.error(f"--depth-mm: {args.depth_mm} is not a multiple of 2 mm in [2, 10]")
     stem = f"indent_hold_{args.tip}_{args.resolution}" + (f"_{args.tag}" if args.tag else "")
     OUT.mkdir(exist_ok=True)

@@ -111,7 +111,7 @@ def test_deferred_rebuild_never_misses_a_pair(seed, movers, skins):
         assert _missing_pairs(moved[inv], h, order, nl) == 0
 
 
-def test_a_lone_fast_particle_defers_the_rebuild_until_it_meets_a_new_neighbour():
+def test_a_lone_fast_particle_defers_the_rebuild_until_it_meets_a_new_neighbour(monkeypatch):
     """The simple bound (2 x displacement > skin) would rebuild as soon as one particle
     has gone 0.1 dx; the check keeps the list while that particle only slides inside
     its own gap, and asks for the rebuild once it is inside the support of a particle
@@ -130,6 +130,14 @@ def test_a_lone_fast_particle_defers_the_rebuild_until_it_meets_a_new_neighbour(
     assert not nl.needs_rebuild(1.3, 0.15, xs, h)
     walls = (np.array([[1.5, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
     assert nl.needs_rebuild(1.3, 0.15, xs, h, walls)        # a wall plane 0.65 dx away
+    # the same small slide of a whole slab (36 particles, over MIN_MOVERS): rebuilt,
+    # a block moving as one is cheaper rebuilt than checked every step
+    slab = xs.copy()
+    slab[np.isclose(nl.x_ref[:, 2], 2.0), 0] += 0.15
+    assert neighbours.MIN_MOVERS < 36 and nl.needs_rebuild(1.3, 0.15, slab, h)
+    monkeypatch.setattr(neighbours, "MIN_MOVERS", 36)     # no pair is missing there
+    assert not nl.needs_rebuild(1.3, 0.15, slab, h)
+    monkeypatch.undo()
     # 0.28 dx diagonally: (4, 4, 2), 2.83 dx away at the build, is now 2.55 dx away
     xs[i] = [2.2, 2.2, 2.0]
     assert np.linalg.norm(xs[i] - [4.0, 4.0, 2.0]) < 2.6

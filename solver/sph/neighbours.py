@@ -10,8 +10,8 @@ only those particles ("movers", past half the remaining skin) are checked, each
 against the build's cell grid: the list is rebuilt only once a mover has come
 within the kernel support of a particle it is not listed with, or comes near a
 wall (whose ghost list follows the simple rule), or once any particle has moved
-`MAX_DEFER_SKINS` skins (`NeighbourList.needs_rebuild`). So rebuild cost follows
-the particles that moved. Sorting rows by cell index keeps neighbours close
+`MAX_DEFER_SKINS` skins or more than `MAX_MOVER_SHARE` of them are movers
+(`NeighbourList.needs_rebuild`). So rebuild cost follows the particles that moved. Sorting rows by cell index keeps neighbours close
 in memory, which the pair passes depend on.
 
 The half passes scatter into j from several threads. Rows are cut into
@@ -39,6 +39,11 @@ PAIR_CHUNKS = 8
 #: build: keeps the movers' check (its search radius grows with the displacement)
 #: cheap and the cell order fresh.
 MAX_DEFER_SKINS = 4.0
+#: The movers' check gives up (and the list is rebuilt) past this share of the
+#: particles, at least MIN_MOVERS: each mover costs a few hundred distance checks, so
+#: a block moving as a whole is cheaper rebuilt than checked every step.
+MAX_MOVER_SHARE = 0.01
+MIN_MOVERS = 16
 
 
 def cell_grid(x: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -169,21 +174,27 @@ def cross_pairs(xt: np.ndarray, xs: np.ndarray, cutoff: float) -> tuple[np.ndarr
 
 
 @njit(cache=True)
-def _mover_check(x, x_ref, h, cells, cstart, dims, size, cutoff2, free2, wp, wn, wall_reach):
+def _mover_check(x, x_ref, h, cells, cstart, dims, size, cutoff2, free2, wp, wn, wall_reach,
+                 max_movers):
     """0 while every particle that moved more than sqrt(free2) (m) since the build is
     farther than `wall_reach` (m) from every wall plane and is listed with every
     particle now inside its kernel support (|x_i - x_j| < h_i + h_j); 1 when a mover
-    is near a wall, 2 when a pair is missing. Candidates j come from the build's
-    cells around x_ref_i, reaching |x_ref_i - x_ref_j| <= h_i + h_j + d_i + d_j."""
+    is near a wall, 2 when a pair is missing, 3 when there are more than `max_movers`.
+    Candidates j come from the build's cells around x_ref_i, reaching
+    |x_ref_i - x_ref_j| <= h_i + h_j + d_i + d_j."""
     n = x.shape[0]
     nx, ny, nz = dims[0], dims[1], dims[2]
     d_max = 0.0
     h_max = 0.0
+    movers = 0
     for i in range(n):
         d2 = ((x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
               + (x[i, 2] - x_ref[i, 2]) ** 2)
         d_max = max(d_max, d2)
         h_max = max(h_max, h[i])
+        movers += d2 > free2
+    if movers > max_movers:
+        return 3
     d_max = math.sqrt(d_max)
     for i in range(n):
         d2 = ((x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
@@ -278,9 +289,10 @@ class NeighbourList:
         wp, wn = walls if walls is not None else (np.zeros((0, 3)), np.zeros((0, 3)))
         # a mover this close to a wall may need a ghost the ghost list lacks
         wall_reach = self.cutoff + max_disp + wall_shift
+        most = max(MIN_MOVERS, int(MAX_MOVER_SHARE * x.shape[0]))
         return _mover_check(x, self.x_ref, h, self.cells, self.cstart, self.dims,
                             self.cell_size, self.cutoff ** 2, free * free, wp, wn,
-                            wall_reach) != 0
+                            wall_reach, most) != 0
 
     @property
     def mean_neighbours(self) -> float:
