@@ -4,7 +4,8 @@ subsidence and tilt (protocols/study.py).
     vivo-bench study sensitivity --out DIR [--resolution N] [--workers N | --scheduler
         tcp://HOST:PORT] [--design oat|morris|both] [--factors a,b,...]
         [--set FACTOR=VALUE ...] [--range FACTOR=LO:HI ...] [--trajectories N] [--seed N] [--locked all|base|none]
-        [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--overwrite] [--json] [--quiet]
+        [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--ramp-transits N]
+        [--overwrite] [--json] [--quiet]
 
 Writes into DIR: study.csv (one row per point, units in the header), tornado.png
 (OAT), morris.csv (Morris mu*, mu, sigma per factor and output) and study.json (the
@@ -32,7 +33,7 @@ def register(sub) -> None:
 
     from solver.materials import FOAM_FAMILIES
 
-    from .study import DESIGNS, LOCKED_CHOICES, RESOLUTION_RANGE
+    from .study import DESIGNS, LOCKED_CHOICES, RAMP_TRANSITS_RANGE, RESOLUTION_RANGE
     from .study_factors import FACTORS
     p = sub.add_parser("study", help="studies over the SPH specimen (sensitivity)")
     ss = p.add_subparsers(dest="study", required=True)
@@ -64,6 +65,10 @@ def register(sub) -> None:
                         "subsidence ratio (default all)")
     s.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     s.add_argument("--max-force-kn", type=float, default=4.0, help="ramp peak (default 4 kN)")
+    s.add_argument("--ramp-transits", type=float, default=None,
+                   help=f"the ramp's duration in P-wave transits of the block, "
+                        f"{RAMP_TRANSITS_RANGE[0]:g}-{RAMP_TRANSITS_RANGE[1]:g} (default: the "
+                        f"SPH driver's pace, 300; faster is less quasi-static)")
     s.add_argument("--overwrite", action="store_true", help="replace the files in --out")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -93,7 +98,7 @@ def _spec(args):
     spec = StudySpec(family=args.material, resolution=args.resolution,
                      max_force_n=args.max_force_kn * 1e3, design=args.design, factors=factors,
                      trajectories=args.trajectories, seed=args.seed, locked=args.locked,
-                     base=base, ranges=ranges)
+                     base=base, ranges=ranges, ramp_transits=args.ramp_transits)
     spec.check()
     return spec, workers
 
@@ -187,7 +192,8 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
         "spec": {"material": spec.family, "resolution": spec.resolution,
                  "max_force_n": spec.max_force_n, "design": spec.design,
                  "factors": list(spec.factors), "trajectories": spec.trajectories,
-                 "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base)},
+                 "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base),
+                 "ramp_transits": spec.ramp_transits},
         "factors": {n: {"unit": f.unit, "label": f.label, "kind": f.kind, "default": f.default,
                         "range": list(f.levels) if f.kind == "level" else [f.lo, f.hi]}
                     for n, f in ((n, spec.factor(n)) for n in FACTORS)},

@@ -40,6 +40,11 @@ LOCKED_CHOICES = ("all", "base", "none")
 MORRIS_LEVELS = 4
 TRAJECTORY_RANGE = (2, 50)
 MAX_FORCE_RANGE_N = (500.0, 6000.0)
+#: The ramp's pace in P-wave transits of the block (None: the driver's,
+#: solver.sph.drivers.RAMP_TRANSITS, 300). Faster reads less: at 4 per edge and 2 kN,
+#: 0.37 mm and 0.73 deg at 100 transits against 0.41 mm and 0.87 deg at 300; below
+#: 100 the foam lags the load by more than that.
+RAMP_TRANSITS_RANGE = (100.0, 3000.0)
 FREE = (False,) * 6
 #: Rotation-locked cage, lateral translations held: the BSJ-like constraint.
 LOCKED = (True, True, False, True, True, True)
@@ -63,6 +68,7 @@ class StudySpec:
     trajectories: int = 4
     seed: int = 0
     locked: str = "all"       # rotation-locked twin run: all | base | none
+    ramp_transits: float | None = None   # the ramp's duration in P-wave transits (None: the driver's)
     base: dict = field(default_factory=dict)      # --set overrides of the baseline
     ranges: dict = field(default_factory=dict)    # --range overrides: name -> (lo, hi)
 
@@ -77,6 +83,11 @@ class StudySpec:
         if not (math.isfinite(self.max_force_n) and flo <= self.max_force_n <= fhi):
             raise StudyError("--max-force-kn", self.max_force_n / 1e3,
                              f"{flo / 1e3:g} to {fhi / 1e3:g} kN")
+        tlo, thi = RAMP_TRANSITS_RANGE
+        if self.ramp_transits is not None and not (
+                math.isfinite(self.ramp_transits) and tlo <= self.ramp_transits <= thi):
+            raise StudyError("--ramp-transits", self.ramp_transits,
+                             f"{tlo:g} to {thi:g} P-wave transits of the block")
         for name in self.factors:
             if name not in FACTORS:
                 raise StudyError("--factors", name, "one of " + ", ".join(FACTORS))
@@ -232,6 +243,7 @@ class RunTask:
     resolution: int
     max_force_n: float
     values: dict
+    ramp_transits: float | None = None
 
 
 def run_one(task: RunTask) -> dict:
@@ -240,8 +252,10 @@ def run_one(task: RunTask) -> dict:
     from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
     case = case_input(task.family, task.values)
     model = build_model(case, task.resolution)
-    # the driver's default pace, made explicit: the applied load is read off it
-    ramp_time = RAMP_TRANSITS * case.edge_m / effective_wave_speed(model)
+    # the pace made explicit (the driver's RAMP_TRANSITS by default): the applied load
+    # is read off it
+    transits = RAMP_TRANSITS if task.ramp_transits is None else task.ramp_transits
+    ramp_time = transits * case.edge_m / effective_wave_speed(model)
     t0 = time.perf_counter()
     r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
                         model=model, friction=case.cage_friction, ramp_time=ramp_time,
@@ -263,7 +277,7 @@ def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
         both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
         for c in (("free", "locked") if both else ("free",)):
             out.append(((p.key, c), RunTask(p.key, c, spec.family, spec.resolution,
-                                            spec.max_force_n, p.values)))
+                                            spec.max_force_n, p.values, spec.ramp_transits)))
     return out
 
 

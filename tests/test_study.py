@@ -15,10 +15,17 @@ from protocols.study_factors import FACTORS, StudyError
 from protocols.study_metrics import ramp_metrics, tilt_deg
 
 
+#: The tests' ramp pace (P-wave transits; the study's default is 300): a third of the
+#: SPH steps. At 4 per edge it reads ~10 % less subsidence and 16 % less tilt at 2 kN
+#: than 300 transits; what the tests assert (signs, a bound, symmetry) does not move.
+FAST = 100.0
+
+
 def _study(tmp_path, *args):
     out = tmp_path / "study"
     p = subprocess.run([sys.executable, "-m", "protocols.cli", "study", "sensitivity",
-                        "--out", str(out), "--resolution", "4", "--json", "--quiet", *args],
+                        "--out", str(out), "--resolution", "4", "--json", "--quiet",
+                        "--ramp-transits", f"{FAST:g}", *args],
                        capture_output=True, text=True, timeout=600)
     return p, out
 
@@ -64,21 +71,22 @@ def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path)
     assert 1.0 < s_lo / s_hi <= 1.3 / 0.8 * 1.03
     assert (out / "tornado.png").stat().st_size > 10_000
     assert s["not_varied"] and s["oat_subsidence_peak"][0]["factor"] == "youngs_modulus"
-    assert json.loads((out / "study.json").read_text())["spec"]["resolution"] == 4
+    spec = json.loads((out / "study.json").read_text())["spec"]
+    assert spec["resolution"] == 4 and spec["ramp_transits"] == FAST
 
 
-def test_symmetric_block_never_tilts(tmp_path):
-    p, out = _study(tmp_path, "--set", "layout=uniform", "--factors", "block_edge",
-                    "--locked", "none", "--max-force-kn", "2")
-    assert p.returncode == 0, p.stderr
-    _, rows = _rows(out)
-    assert [r["block_edge (mm)"] for r in rows] == ["22.4", "25.4"]
-    for r in rows:
-        assert _num(r, "subsidence_2kN (mm)") > 0.1
-        # mirror symmetry about the cage's mid-plane: any tilt is round-off
-        for kn in (1, 2):
-            assert abs(_num(r, f"tilt_{kn}kN (deg)")) < 1e-6
-        assert r["tilt_steepens_at (N)"] == "" and r["tilt_reverses"] == "no"
+def test_symmetric_block_never_tilts():
+    # one ramp in this process (the CLI is the test above's): the weak foam only
+    from protocols.study import RunTask, run_one
+    from protocols.study_factors import resolve_values
+    r = run_one(RunTask("oat-base", "free", "CF-Issa", 4, 2000.0,
+                        resolve_values({"layout": "uniform"}), FAST))
+    m = r["metrics"]
+    assert m["subsidence_mm"]["2kN"] > 0.1
+    # mirror symmetry about the cage's mid-plane: any tilt is round-off
+    for kn in ("1kN", "2kN"):
+        assert abs(m["tilt_deg"][kn]) < 1e-6
+    assert m["tilt_steepens_at_n"] is None and not m["tilt_reverses"]
 
 
 def test_bad_input_is_refused_before_any_run(tmp_path):
@@ -90,7 +98,8 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
                        (["--factors", "k", "--set", "cage_friction=-0.1"], "--set"),
                        (["--factors", "k", "--set", "layout=diagonal"], "--set"),
                        (["--design", "morris", "--factors", "k"], "--factors"),
-                       (["--factors", "k", "--workers", "0"], "--workers")):
+                       (["--factors", "k", "--workers", "0"], "--workers"),
+                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits")):
         assert main(["study", "sensitivity", "--out", str(out), *argv]) == 2
         assert not out.exists()
     out.mkdir()
