@@ -249,6 +249,7 @@ class RunTask:
 def run_one(task: RunTask) -> dict:
     """Run one ramp (in a worker): its metrics, particles, SPH steps and wall time.
     A SimulationError is the task's failure (the executor reports it)."""
+    from solver.materials.layout import S_FAILED
     from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
     case = case_input(task.family, task.values)
     model = build_model(case, task.resolution)
@@ -267,8 +268,9 @@ def run_one(task: RunTask) -> dict:
     path = np.asarray(LOAD_PATH)
     applied = task.max_force_n * np.interp(h["time_s"] / ramp_time, path[:, 0], path[:, 1])
     m = ramp_metrics(applied, h["pose"], case.weak_direction, r.max_ke_ratio)
+    failed = int(np.count_nonzero(r.sim.p.state[:, S_FAILED] > 0.0))
     return {"metrics": m.to_dict(), "particles": int(r.sim.p.n), "sph_steps": int(r.sim.steps),
-            "wall_s": time.perf_counter() - t0}
+            "failed_particles": failed, "wall_s": time.perf_counter() - t0}
 
 
 def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
@@ -303,6 +305,8 @@ def row_of(point: StudyPoint, free: dict | None, locked: dict | None) -> dict:
     row["subsidence_locked_peak"] = sub_l
     row["free_locked_ratio"] = (m.subsidence_end_mm / sub_l if m and sub_l else None)
     row["max_ke_ratio"] = m.max_ke_ratio if m else None
+    nf = free.get("failed_particles") if free else None
+    row["failed_share"] = nf / free["particles"] if nf is not None and free["particles"] else None
     return row
 
 
@@ -313,7 +317,7 @@ FIGURE_COLUMNS = (
     ("tilt_4kN", "deg"), ("subsidence_peak", "mm"), ("tilt_peak", "deg"),
     ("tilt_steepens_at", "N"), ("tilt_reversal", "deg"), ("tilt_reverses", ""),
     ("icr_toward_strong", "mm"), ("icr_where", ""), ("subsidence_locked_peak", "mm"),
-    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"),
+    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"), ("failed_share", "-"),
 )
 HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""))
 
@@ -341,7 +345,7 @@ def write_csv(path, rows: list[dict]) -> None:
     """The table, one row per point, units in the header (`name (unit)`); an empty
     cell is a figure that does not exist (a failed run, a force the ramp did not
     reach) or a factor at its preset value / off (plastic_poisson, yield_contrast,
-    tension_cutoff)."""
+    tension_cutoff, failure_strength)."""
     import csv
     cols = columns()
     tmp = f"{path}.part"

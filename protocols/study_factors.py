@@ -26,6 +26,10 @@ user may ask for):
 - cage-foam friction 0-0.3 (the issue's band), wall friction 0-0.3.
 - tensile cut-off 0.1-1 times each half's uniaxial yield (tensile mean stress; off by
   default).
+- failure strength x 0.5-1.5 of the Sawbones datasheet's tensile and shear strengths
+  (as ratios to its compressive strength, on each half's yield; solver/materials/
+  failure.py): the foam fails in tension or shear and keeps compression only; off by
+  default.
 - cage edge radius 0-1 mm (sharp by default; machined cages have 0.2-1 mm).
 - block edge 22.4 (tested) or 25.4 mm (the study's FE cube).
 - interface layout: across (the interface at x = 0 under the cage's 16 mm length: the
@@ -40,6 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from solver.materials import CrushableFoam, foam_curve, foam_pair
+from solver.materials.failure import with_failure
 from solver.materials.hardening import (FOAM_DENSIFICATION_EXPONENT, FOAM_PLATEAU_SLOPE,
                                         gibson_ashby_densification_strain)
 
@@ -117,6 +122,8 @@ FACTORS = {f.name: f for f in (
            (0.0, 2.0, False, False)),
     Factor("tension_cutoff", "x", "tensile cut-off (x uniaxial yield; default off)", "absolute",
            None, 0.1, 1.0, (0.0, 100.0, True, False)),
+    Factor("failure_strength", "x", "failure strength (x datasheet; default no failure)",
+           "absolute", None, 0.5, 1.5, (0.0, 100.0, True, False)),
     Factor("cage_edge_radius", "mm", "cage edge radius (mm)", "absolute", 0.0, 0.0, 1.0,
            (0.0, 4.9, False, False)),
     Factor("block_edge", "mm", "block edge (mm)", "level", 22.4, levels=(22.4, 25.4)),
@@ -128,8 +135,9 @@ FACTORS = {f.name: f for f in (
 NOT_VARIED = {
     "interface bonding": "the SPH halves are one continuum across the interface (no gap, "
                          "no sliding or opening there); a contact interface is not built",
-    "foam failure": "the foam does not fail (no shear or tension fracture, no erosion): "
-                    "the tensile cut-off is the only tension limit",
+    "foam failure, beyond the criterion": "failure_strength scales the datasheet's "
+                    "strengths; the criterion's form (Mohr-Coulomb with a tension cut-off, "
+                    "compression kept after failure) is fixed; no erosion",
     "measured hardening curves": "no published post-yield curve of Sawbones 20/30 PCF "
                                  "was found to carry over (README): the curve factors vary "
                                  "the built curve instead",
@@ -225,6 +233,8 @@ def case_input(family: str, values: dict) -> CaseInput:
         m = replace(m, name=f"{m.name} (study)", k=k, plastic_poisson_ratio=nup,
                     youngs_modulus_pa=m.youngs_modulus_pa * values["youngs_modulus"],
                     tension_cutoff_pa=None if tc is None else tc * y)
+        if values["failure_strength"] is not None:
+            m = with_failure(m, values["failure_strength"])
         out.append(m)
     return CaseInput(out[0], out[1], values["block_edge"] * 1e-3, values["layout"],
                      values["cage_friction"], values["wall_friction"],

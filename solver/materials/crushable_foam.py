@@ -12,7 +12,9 @@ The equivalent plastic strain is defined by plastic work (sigma_c debar =
 sigma : deps_p), so in uniaxial compression it equals the axial plastic strain and
 the input curve is reproduced; hydrostatic yield is at p = sigma_c / k.
 The model is symmetric in hydrostatic tension; `tension_cutoff_pa` caps the tensile
-mean stress (the excess becomes plastic dilatation), off by default.
+mean stress (the excess becomes plastic dilatation), off by default. `failure` (a
+solver.materials.failure.FoamFailure, off by default) is the tension and shear
+failure criterion, applied by the SPH stress update (solver/sph/stress.py).
 """
 from __future__ import annotations
 
@@ -24,7 +26,8 @@ import numpy as np
 from .base import Material
 from .errors import MaterialError, require_range
 from .hardening import HardeningCurve
-from .layout import CRUSHABLE_FOAM, KIND_NAMES, P_ALPHA, P_BETA, P_TCUT
+from .failure import FoamFailure
+from .layout import CRUSHABLE_FOAM, KIND_NAMES, P_ALPHA, P_BETA, P_FS, P_FSIN, P_FT, P_TCUT
 
 
 def associated_plastic_poisson(k: float) -> float:
@@ -38,6 +41,7 @@ class CrushableFoam(Material):
     hardening: HardeningCurve | None = None
     plastic_poisson_ratio: float | None = None
     tension_cutoff_pa: float | None = None
+    failure: FoamFailure | None = None
 
     kind: int = field(init=False, default=CRUSHABLE_FOAM, repr=False)
 
@@ -54,6 +58,8 @@ class CrushableFoam(Material):
         if self.tension_cutoff_pa is not None:
             require_range("tension_cutoff_pa", self.tension_cutoff_pa, 0.0, float("inf"),
                           lo_open=True, context=ctx)
+        if self.failure is not None and not isinstance(self.failure, FoamFailure):
+            raise MaterialError("failure", self.failure, "a FoamFailure or None", ctx)
 
     @property
     def alpha(self) -> float:
@@ -81,6 +87,10 @@ class CrushableFoam(Material):
         row[P_ALPHA] = self.alpha
         row[P_BETA] = self.beta
         row[P_TCUT] = self.tension_cutoff_pa or 0.0
+        if self.failure is not None:
+            row[P_FT] = self.failure.tensile_pa
+            row[P_FS] = self.failure.shear_pa
+            row[P_FSIN] = self.failure.sin_phi
         return row
 
     def describe(self) -> dict:
@@ -96,6 +106,9 @@ class CrushableFoam(Material):
             "hydrostatic_yield_mpa": self.hydrostatic_yield_pa / 1e6,
             "tension_cutoff_mpa": (None if self.tension_cutoff_pa is None
                                    else self.tension_cutoff_pa / 1e6),
+            "failure": (None if self.failure is None else {
+                "tensile_mpa": self.failure.tensile_pa / 1e6,
+                "shear_mpa": self.failure.shear_pa / 1e6, "sin_phi": self.failure.sin_phi}),
             "hardening": {"plastic_strain": self.hardening.plastic_strain.tolist(),
                           "stress_mpa": (self.hardening.stress_pa / 1e6).tolist()},
         })

@@ -28,11 +28,16 @@ P_TCUT = 7     # crushable foam: tensile mean-stress cut-off, Pa (<= 0: none)
 P_SY = 8       # plastic kinematic: yield stress, Pa
 P_HKIN = 9     # plastic kinematic: plastic (kinematic) modulus, Pa
 P_EFAIL = 10   # plastic kinematic: failure plastic strain (<= 0: none)
-NPAR = 12
+# crushable foam, failure option (solver/sph/stress.py; P_FT <= 0: no failure)
+P_FT = 11      # tensile strength: failure at a principal stress >= P_FT, Pa
+P_FS = 12      # shear strength in pure shear (Mohr-Coulomb c cos phi), Pa
+P_FSIN = 13    # Mohr-Coulomb sin(phi) (-), so that the line passes through P_FT in tension
+NPAR = 14
 
 # Per-point state
 S_EBAR = 0     # equivalent plastic strain (by plastic work for the foam)
-S_FAILED = 1   # 1.0 once a failure strain is reached (stress is zero afterwards)
+S_FAILED = 1   # 1.0 once failed: plastic kinematic at its failure strain (stress zero
+               # afterwards); crushable foam at its failure criterion (compression only)
 S_BACK = 2     # 2..7: back-stress (Voigt), Pa
 S_WP = 8       # accumulated plastic work density, J/m^3
 NSTATE = 9

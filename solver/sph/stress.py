@@ -6,6 +6,14 @@ Q = (I - W dt/2)^-1 (I + W dt/2), W the spin (skew part of L), which integrates 
 Jaumann rate and is exactly orthogonal, so a rigid rotation keeps the stress
 magnitude to round-off; then `update_point` applies the small-strain increment
 D dt (tensorial Voigt) in the rotated frame.
+Failure option (crushable foam with a `failure` criterion, solver/materials/failure.py;
+off where P_FT <= 0): after the update, a particle whose stress reaches the tension
+cut-off or the Mohr-Coulomb shear line is flagged failed (state S_FAILED = 1, for
+good); from then on it carries compressive pressure only, no tension and no
+deviatoric stress, its pressure following the foam's own response to the
+volumetric part of its strain increments (the shear part is dropped). A failed
+particle that opens (tensile mean strain) carries nothing and starts from zero
+pressure when it closes again: the crack's opening is not remembered.
 Density follows the continuity equation exactly for a constant rate,
 rho <- rho exp(-tr D dt), and h = h0 (rho0 / rho)^(1/3) keeps the neighbour count
 constant as a foam crushes.
@@ -18,7 +26,7 @@ import numpy as np
 from numba import njit, prange
 
 from solver.materials.kernels import update_point
-from solver.materials.layout import P_G, P_K, ST_NOT_CONVERGED
+from solver.materials.layout import P_FS, P_FSIN, P_FT, P_G, P_K, S_FAILED, ST_NOT_CONVERGED
 
 from .reduce import chunk_bounds
 
@@ -119,21 +127,80 @@ PRINCIPAL_RTOL = 1e-7
 
 
 @njit(cache=True, inline="always")
-def largest_principal(s0, s1, s2, s3, s4, s5):
-    """Largest eigenvalue of the symmetric stress (Voigt xx, yy, zz, xy, yz, zx), in
-    closed form (trigonometric solution of the characteristic cubic), and the scale
-    |mean| + deviatoric norm its error is relative to (PRINCIPAL_RTOL)."""
+def _principal_angle(s0, s1, s2, s3, s4, s5):
+    """Mean q, deviatoric scale p and angle th of a Voigt stress's principal values,
+    q + 2 p cos(th + 2 pi k / 3) (the trigonometric roots of the characteristic cubic)."""
     q = (s0 + s1 + s2) / 3.0
     d0, d1, d2 = s0 - q, s1 - q, s2 - q
     p = math.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (s3 * s3 + s4 * s4 + s5 * s5)) / 6.0)
     if p == 0.0:
-        return q, abs(q)
+        return q, 0.0, 0.0
     # B = (A - q I) / p, scaled first so that p^3 cannot underflow; r = det(B) / 2
     ip = 1.0 / p
     b0, b1, b2, b3, b4, b5 = d0 * ip, d1 * ip, d2 * ip, s3 * ip, s4 * ip, s5 * ip
     det = b0 * (b1 * b2 - b4 * b4) - b3 * (b3 * b2 - b4 * b5) + b5 * (b3 * b4 - b1 * b5)
-    r = min(1.0, max(-1.0, 0.5 * det))
-    return q + 2.0 * p * math.cos(math.acos(r) / 3.0), abs(q) + p
+    return q, p, math.acos(min(1.0, max(-1.0, 0.5 * det))) / 3.0
+
+
+@njit(cache=True, inline="always")
+def largest_principal(s0, s1, s2, s3, s4, s5):
+    """Largest eigenvalue of the symmetric stress (Voigt xx, yy, zz, xy, yz, zx), in
+    closed form, and the scale |mean| + deviatoric norm its error is relative to
+    (PRINCIPAL_RTOL)."""
+    q, p, th = _principal_angle(s0, s1, s2, s3, s4, s5)
+    return q + 2.0 * p * math.cos(th), abs(q) + p
+
+
+@njit(cache=True, inline="always")
+def principal_extremes(s0, s1, s2, s3, s4, s5):
+    """Largest and smallest principal stresses (Pa) of a Voigt stress, closed form."""
+    q, p, th = _principal_angle(s0, s1, s2, s3, s4, s5)
+    return q + 2.0 * p * math.cos(th), q + 2.0 * p * math.cos(th + 2.0 * math.pi / 3.0)
+
+
+@njit(cache=True)
+def fails(par, sig) -> bool:
+    """The failure criterion of a material row (solver/materials/failure.py): the
+    largest principal stress at the tensile strength P_FT, or the Mohr-Coulomb line
+    (s1 - s3)/2 + (s1 + s3)/2 sin(phi) >= P_FS (tension positive)."""
+    s1, s3 = principal_extremes(sig[0], sig[1], sig[2], sig[3], sig[4], sig[5])
+    if s1 >= par[P_FT]:
+        return True
+    return 0.5 * (s1 - s3) + 0.5 * (s1 + s3) * par[P_FSIN] >= par[P_FS]
+
+
+@njit(cache=True, inline="always")
+def compression_only(out):
+    """out <- its mean stress if compressive, else zero (a failed particle)."""
+    m = min(0.0, (out[0] + out[1] + out[2]) / 3.0)
+    for k in range(3):
+        out[k] = m
+        out[k + 3] = 0.0
+
+
+@njit(cache=True)
+def update_with_failure(kind, par, ceps, csig, n, sig, deps, st, out, vsig, vdeps):
+    """update_point with the failure option (module docstring): a material without a
+    criterion (par[P_FT] <= 0) is update_point itself. vsig, vdeps: (6,) scratch.
+    Returns update_point's status."""
+    if par[P_FT] <= 0.0:
+        return update_point(kind, par, ceps, csig, n, sig, deps, st, out)
+    if st[S_FAILED] > 0.0:
+        m = (sig[0] + sig[1] + sig[2]) / 3.0
+        ev = (deps[0] + deps[1] + deps[2]) / 3.0
+        for k in range(3):
+            vsig[k] = m
+            vdeps[k] = ev
+            vsig[k + 3] = 0.0
+            vdeps[k + 3] = 0.0
+        status = update_point(kind, par, ceps, csig, n, vsig, vdeps, st, out)
+        compression_only(out)
+        return status
+    status = update_point(kind, par, ceps, csig, n, sig, deps, st, out)
+    if fails(par, out):
+        st[S_FAILED] = 1.0
+        compression_only(out)
+    return status
 
 
 @njit(cache=True)
@@ -193,6 +260,8 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
         eig_a = np.empty((3, 3))
         eig_vals = np.empty(3)
         eig_vecs = np.empty((3, 3))
+        vsig = np.empty(6)
+        vdeps = np.empty(6)
         for i in range(lo, hi):
             d00 = L[i, 0]
             d11 = L[i, 4]
@@ -209,8 +278,8 @@ def update_particles(L, dt, rho, rho0, h0, h, mass, sig, state, mat, eint, kinds
             deps[4] = d12 * dt
             deps[5] = d20 * dt
             m = mat[i]
-            status = update_point(kinds[m], par[m], ceps[m], csig[m], cn[m], rot, deps,
-                                  state[i], out)
+            status = update_with_failure(kinds[m], par[m], ceps[m], csig[m], cn[m], rot, deps,
+                                         state[i], out, vsig, vdeps)
             if status == ST_NOT_CONVERGED and bad[c] < 0:
                 bad[c] = i
             vol = mass[i] / rho[i]
