@@ -35,15 +35,17 @@ def tornado(result: StudyResult, path: str) -> bool:
         ax.set_yticks(range(len(eff)))
         ax.set_yticklabels([f"{e['label']}: {e['lo_label']} / {e['hi_label']}"
                             for e in reversed(eff)], fontsize=8)
-        ax.axvline(base, color="k", lw=1.0, label=f"baseline ({base:.2f})")
-        ax.set_xlabel(xlabel.format(kn=kn))
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.6 / n),
-                  ncol=3, frameon=False)
+        ax.axvline(base, color="k", lw=1.0, label="baseline (the shipped defaults)")
+        ax.set_xlabel(xlabel.format(kn=kn) + f"; baseline {base:.3g}")
         ax.grid(axis="x", alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
     s = result.spec
     fig.suptitle(f"One-at-a-time sensitivity of the SPH cage ramp ({s.family}, "
                  f"{s.resolution} particles per edge, all cage DOF free)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    # one legend for both panels, below them (each panel's own was cut off at the
+    # figure's right edge); the tight bounding box keeps it in the file
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return True
