@@ -5,13 +5,15 @@ subsidence and tilt (protocols/study.py).
         tcp://HOST:PORT] [--design oat|morris|both] [--factors a,b,...]
         [--set FACTOR=VALUE ...] [--range FACTOR=LO:HI ...] [--trajectories N] [--seed N] [--locked all|base|none]
         [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--ramp-transits N]
-        [--overwrite] [--json] [--quiet]
+        [--overwrite | --resume] [--json] [--quiet]
 
 Writes into DIR: study.csv (one row per point, units in the header), tornado.png
 (OAT), morris.csv (Morris mu*, mu, sigma per factor and output) and study.json (the
 command, the spec, the factors' ranges, what the solver cannot vary yet, the Morris
 indices, run counts and wall times). The table is rewritten as each point finishes,
-so an interrupted study keeps every finished point.
+so an interrupted study keeps every finished point; `--resume` continues the study
+in DIR (the same command plus --resume): its finished points are kept, checked
+against this study's factor values, and only the others run.
 Exit status: 0 every run finished, 4 some runs failed (their rows are empty), 5
 interrupted, 2 bad input (nothing run).
 """
@@ -70,6 +72,8 @@ def register(sub) -> None:
                         f"{RAMP_TRANSITS_RANGE[0]:g}-{RAMP_TRANSITS_RANGE[1]:g} (default: the "
                         f"SPH driver's pace, 300; faster is less quasi-static)")
     s.add_argument("--overwrite", action="store_true", help="replace the files in --out")
+    s.add_argument("--resume", action="store_true",
+                   help="continue the study in --out: keep its finished points, run the rest")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=_sensitivity)
@@ -120,9 +124,19 @@ def _sensitivity(args) -> int:
     from .progress import Progress
     from .study import run_study, write_csv
 
+    from .outputs import check_file
+    from .study import finished_rows, read_csv
     spec, workers = _spec(args)
     _memory_check(spec, workers)
-    out = check_folder("--out", args.out, OUTPUT_NAMES, args.overwrite)
+    done = {}
+    if args.resume:
+        # the table is continued (it must exist); the other files are rewritten
+        table = check_file("--out", os.path.join(args.out, "study.csv"), args.overwrite,
+                           resume=True)
+        done = finished_rows(spec, read_csv(table), str(table))
+        out = check_folder("--out", args.out, OUTPUT_NAMES[1:], True)
+    else:
+        out = check_folder("--out", args.out, OUTPUT_NAMES, args.overwrite)
     n_points = len(spec.points())
     prepare_folder(out)
     csv_path = out / "study.csv"
@@ -140,7 +154,8 @@ def _sensitivity(args) -> int:
         # an interrupt waits for the runs in progress (the executor's pool shuts down
         # cleanly), then the finished points are written with their figure
         res = run_study(spec, workers, args.scheduler,
-                        on_row=lambda rows: write_csv(csv_path, rows), on_run=on_run)
+                        on_row=lambda rows: write_csv(csv_path, rows), on_run=on_run,
+                        done_rows=done)
     finally:
         signal.signal(signal.SIGTERM, old)
     bar.close("interrupted" if res.interrupted else "")
@@ -200,6 +215,7 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
         "not_varied": NOT_VARIED,
         "points": n_points, "points_finished": len(res.rows) if res.interrupted else n_points,
         "interrupted": res.interrupted, "runs": len(res.run_wall_s) + len(res.failed),
+        "resumed_points": res.resumed,
         "failed": [{"point": k, "constraint": c, "error": e} for k, c, e in res.failed],
         "baseline": base,
         "oat_subsidence_peak": oat_effects(res, "subsidence_peak"),

@@ -358,6 +358,59 @@ def write_csv(path, rows: list[dict]) -> None:
     os.replace(tmp, path)
 
 
+#: Columns read back as text (the rest are numbers, yes / no, or empty).
+TEXT_COLUMNS = ("point", "design", "factor", "end", "icr_where", "layout")
+
+
+def read_csv(path) -> dict:
+    """The rows of a study table written by write_csv, by point key, typed as row_of
+    makes them (numbers, True / False for yes / no, None for an empty cell)."""
+    import csv
+    with open(path, newline="") as fh:
+        rd = csv.reader(fh)
+        head = [h.split(" (")[0] for h in next(rd)]
+        rows = {}
+        for r in rd:
+            row = {}
+            for name, cell in zip(head, r):
+                if cell == "":
+                    row[name] = None
+                elif name in TEXT_COLUMNS:
+                    row[name] = cell
+                elif cell in ("yes", "no"):
+                    row[name] = cell == "yes"
+                else:
+                    row[name] = float(cell)
+            rows[row["point"]] = row
+    return rows
+
+
+def _same_value(a, b) -> bool:
+    if a is None or b is None or isinstance(a, str) or isinstance(b, str):
+        return (a is None and b is None) or str(a) == str(b)
+    return abs(float(a) - float(b)) <= 1e-5 * max(abs(float(a)), abs(float(b)), 1e-12)
+
+
+def finished_rows(spec: "StudySpec", table: dict, source: str = "study.csv") -> dict:
+    """The rows of `table` (read_csv) that are finished points of `spec`: the same
+    key and factor values (to the table's 6 digits) with every run it needs present.
+    A row of another study is refused (StudyError naming --resume)."""
+    done = {}
+    for p in spec.points():
+        row = table.get(p.key)
+        if row is None:
+            continue
+        for n in FACTORS:
+            if not _same_value(p.values[n], row.get(n)):
+                raise StudyError("--resume", source, f"a table of this study (point {p.key}: "
+                                 f"{n} is {row.get(n)!r} there, {p.values[n]!r} here)")
+        both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
+        if row.get("subsidence_peak") is not None and (
+                not both or row.get("subsidence_locked_peak") is not None):
+            done[p.key] = {**row, **{n: p.values[n] for n in FACTORS}}
+    return done
+
+
 @dataclass
 class StudyResult:
     spec: StudySpec
@@ -368,27 +421,30 @@ class StudyResult:
     run_wall_s: list         # wall time of each finished run (s)
     morris: dict
     interrupted: bool = False    # Ctrl-C / SIGTERM: the rows are the points finished
+    resumed: int = 0             # points taken from the table being continued
 
     def baseline(self) -> dict | None:
         return next((r for r in self.rows if r["point"] == "oat-base"), None)
 
 
 def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
-              on_row=None, on_run=None) -> StudyResult:
+              on_row=None, on_run=None, done_rows: dict | None = None) -> StudyResult:
     """Run every point of `spec` (checked) through protocols.executor; `on_row(rows)`
     gets the rows finished so far (point order) after each point completes, `on_run(done,
-    total)` after each run."""
+    total)` after each run. `done_rows` (finished_rows: a study being resumed) are
+    kept as they are and their points not run again."""
     from .executor import run_tasks
     spec.check()
     points = spec.points()
-    tasks = tasks_of(spec)
+    done_rows = dict(done_rows or {})
+    tasks = [t for t in tasks_of(spec) if t[0][0] not in done_rows]
     need = {p.key: 0 for p in points}
     for (key, _), _t in tasks:
         need[key] += 1
     got: dict = {}
     failed: list = []
     walls: list = []
-    rows: dict = {}
+    rows: dict = {p.key: done_rows[p.key] for p in points if p.key in done_rows}
     by_key = {p.key: p for p in points}
     t0 = time.perf_counter()
 
@@ -425,7 +481,7 @@ def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
         if not interrupted:
             morris = morris_indices([spec.factor(n) for n in spec.factors], mp, outputs)
     return StudyResult(spec, points, ordered, failed, time.perf_counter() - t0, walls, morris,
-                       interrupted)
+                       interrupted, len(done_rows))
 
 
 def oat_effects(result: StudyResult, output: str) -> list[dict]:

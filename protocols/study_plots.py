@@ -43,9 +43,9 @@ def tornado(result: StudyResult, path: str) -> bool:
     fig.suptitle(f"One-at-a-time sensitivity of the SPH cage ramp ({s.family}, "
                  f"{s.resolution} particles per edge, all cage DOF free)")
     # one legend for both panels, below them (each panel's own was cut off at the
-    # figure's right edge); the tight bounding box keeps it in the file
+    # figure's right edge)
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9, frameon=False)
     fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return True

@@ -230,3 +230,45 @@ def test_study_orchestration_merges_twins_and_screens(monkeypatch, tmp_path):
     assert res.morris["tilt_peak"]["layout"]["mu_star"] == pytest.approx(3.0)
     study.write_csv(tmp_path / "t.csv", res.rows)
     assert tornado(res, str(tmp_path / "t.png"))
+
+
+def test_resume_keeps_the_finished_points_and_runs_the_rest(monkeypatch, tmp_path, capsys):
+    # the stand-in ramp (forked workers inherit the patch); the CLI as a user runs it
+    import protocols.study as study
+    from protocols.cli import main
+    monkeypatch.setattr(study, "run_one", _linear_ramp)
+    out = tmp_path / "s"
+    argv = ["study", "sensitivity", "--out", str(out), "--resolution", "4", "--design", "both",
+            "--factors", "plateau_slope,layout", "--trajectories", "2", "--locked", "base",
+            "--json", "--quiet"]
+    assert main(argv) == 0
+    full = json.loads(capsys.readouterr().out)
+    head, rows = _rows(out)
+    # an interrupted study: the first four points kept, the baseline's locked twin lost
+    lines = (out / "study.csv").read_text().splitlines()
+    cut = [lines[0], *lines[1:5]]
+    i_loc = head.index("subsidence_locked_peak (mm)")
+    base = cut[1].split(",")
+    base[i_loc] = ""
+    cut[1] = ",".join(base)
+    (out / "study.csv").write_text("\n".join(cut) + "\n")
+    assert main(argv) == 2                                     # exists: --resume or --overwrite
+    assert main([*argv, "--resume", "--overwrite"]) == 2
+    capsys.readouterr()
+    assert main([*argv, "--resume"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    # three finished points kept; the baseline (its twin missing) and the rest run again
+    assert s["resumed_points"] == 3 and s["runs"] == full["runs"] - 3
+    _, again = _rows(out)
+    assert [r["point"] for r in again] == [r["point"] for r in rows]
+    assert again == rows
+    for out_name, per in full["morris"].items():
+        for f, v in per.items():
+            assert s["morris"][out_name][f] == pytest.approx(v, rel=1e-9, abs=1e-12)
+    # a table of another study is refused, naming --resume; nothing is rewritten
+    other = [a if a != "plateau_slope,layout" else "plateau_slope,wall_friction" for a in argv]
+    before = (out / "study.csv").read_text()
+    assert main([*other, "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (out / "study.csv").read_text() == before
+    assert main([*argv[:3], str(tmp_path / "none"), *argv[4:], "--resume"]) == 2
