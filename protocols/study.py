@@ -484,6 +484,59 @@ def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
                        interrupted, len(done_rows))
 
 
+#: The Morris outputs (row keys) and their units.
+MORRIS_OUTPUTS = {"subsidence_peak": "mm", "tilt_peak": "deg", "free_locked_ratio": "-"}
+
+
+def spec_of_json(d: dict) -> StudySpec:
+    """The StudySpec a study.json describes (its "spec" and the factors' ranges)."""
+    sp = d["spec"]
+    ranges = {n: tuple(f["range"]) for n, f in d["factors"].items()
+              if n in sp["factors"] and f["kind"] != "level"
+              and tuple(f["range"]) != (FACTORS[n].lo, FACTORS[n].hi)}
+    return StudySpec(family=sp["material"], resolution=sp["resolution"],
+                     max_force_n=sp["max_force_n"], design=sp["design"],
+                     factors=tuple(sp["factors"]), trajectories=sp["trajectories"],
+                     seed=sp["seed"], locked=sp["locked"], base=dict(sp["set"]),
+                     ranges=ranges, ramp_transits=sp.get("ramp_transits"))
+
+
+def complete_trajectories(spec: StudySpec, rows: dict) -> list[list[StudyPoint]]:
+    """The Morris trajectories of `spec` whose every point has its figures in `rows`
+    (a study table by point key): an interrupted screening's usable part."""
+    mp = [p for p in spec.points() if p.design == "morris"]
+    k = len(spec.factors) + 1
+    out = []
+    for i in range(0, len(mp), k):
+        traj = mp[i:i + k]
+        if all((rows.get(p.key) or {}).get("subsidence_peak") is not None for p in traj):
+            out.append(traj)
+    return out
+
+
+def pooled_morris(studies: list[tuple[StudySpec, dict]]) -> tuple[int, dict]:
+    """Morris indices over the complete trajectories of several screenings of the same
+    factors and ranges (different seeds): (trajectories used, indices as
+    morris_indices gives them)."""
+    first = studies[0][0]
+    facs = [first.factor(n) for n in first.factors]
+    pts, ys = [], {k: [] for k in MORRIS_OUTPUTS}
+    for spec, rows in studies:
+        mine = [spec.factor(n) for n in spec.factors]
+        if [(f.name, f.lo, f.hi, f.levels) for f in mine] != [
+                (f.name, f.lo, f.hi, f.levels) for f in facs] or spec.base != first.base:
+            raise StudyError("study", spec.seed, "screenings of the same factors, ranges and "
+                             "baseline to pool")
+        for traj in complete_trajectories(spec, rows):
+            for p in traj:
+                pts.append(p)
+                for k in ys:
+                    v = rows[p.key].get(k)
+                    ys[k].append(math.nan if v is None else float(v))
+    r = len(pts) // (len(facs) + 1)
+    return r, (morris_indices(facs, pts, ys) if r >= 2 else {})
+
+
 def oat_effects(result: StudyResult, output: str) -> list[dict]:
     """Per OAT factor: the output at its low and high end (or other level) and the
     swing (hi - lo; for a level factor, other level - baseline), largest |swing| first."""

@@ -272,3 +272,28 @@ def test_resume_keeps_the_finished_points_and_runs_the_rest(monkeypatch, tmp_pat
     assert "--resume" in capsys.readouterr().err
     assert (out / "study.csv").read_text() == before
     assert main([*argv[:3], str(tmp_path / "none"), *argv[4:], "--resume"]) == 2
+
+
+def test_pooled_morris_takes_complete_trajectories_of_several_seeds(monkeypatch, tmp_path):
+    import protocols.study as study
+    monkeypatch.setattr(study, "run_one", _linear_ramp)
+    pooled = []
+    for seed in (0, 1):
+        spec = StudySpec(design="morris", factors=("plateau_slope", "k"), trajectories=3,
+                         seed=seed, locked="none", resolution=4)
+        res = study.run_study(spec, workers=1)
+        study.write_csv(tmp_path / f"s{seed}.csv", res.rows)
+        rows = study.read_csv(tmp_path / f"s{seed}.csv")
+        if seed == 1:             # interrupted in its last trajectory
+            rows[f"morris-{3 * 3 - 1}"]["subsidence_peak"] = None
+        pooled.append((spec, rows))
+    assert [len(study.complete_trajectories(s, r)) for s, r in pooled] == [3, 2]
+    r, idx = study.pooled_morris(pooled)
+    # the stand-in's exact effects (1.0 and -0.5 mm over the ranges), to the table's digits
+    assert r == 5
+    assert idx["subsidence_peak"]["plateau_slope"]["mu_star"] == pytest.approx(1.0, rel=1e-5)
+    assert idx["subsidence_peak"]["k"]["mu"] == pytest.approx(-0.5, rel=1e-5)
+    other = StudySpec(design="morris", factors=("plateau_slope", "k"), trajectories=3,
+                      locked="none", resolution=4, ranges={"k": (0.9, 1.1)})
+    with pytest.raises(StudyError, match="same factors"):
+        study.pooled_morris([pooled[0], (other, pooled[1][1])])
