@@ -44,17 +44,18 @@ def _num(row, key):
 def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path):
     # to 2 kN: at 4 particles per edge the foam under the cage is 2-3 particles deep
     # and its response beyond ~3 kN is not quasi-static (KE ratio 0.5)
-    p, out = _study(tmp_path, "--factors", "youngs_modulus", "--locked", "base",
-                    "--max-force-kn", "2")
+    p, out = _study(tmp_path, "--factors", "youngs_modulus,failure_strength",
+                    "--range", "youngs_modulus=1.0:1.3", "--range", "failure_strength=0.5:1.0",
+                    "--locked", "base", "--max-force-kn", "2")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
     head, rows = _rows(out)
-    # units in the header, one row per point (baseline, E low, E high)
+    # units in the header, one row per point (E's low end is the baseline: not run)
     assert "subsidence_4kN (mm)" in head and "tilt_4kN (deg)" in head
     assert "youngs_modulus (x preset)" in head and "tilt_steepens_at (N)" in head
-    assert [r["point"] for r in rows] == ["oat-base", "oat-youngs_modulus-lo",
-                                          "oat-youngs_modulus-hi"]
-    base, lo, hi = rows
+    assert [r["point"] for r in rows] == ["oat-base", "oat-youngs_modulus-hi",
+                                          "oat-failure_strength-lo", "oat-failure_strength-hi"]
+    base, hi, weak, sheet = rows
     # the figures at 1 and 2 kN exist; 3 and 4 kN lie beyond this ramp's peak
     for r in rows:
         assert all(_num(r, f"subsidence_{kn}kN (mm)") is not None for kn in (1, 2))
@@ -63,14 +64,22 @@ def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path)
     assert _num(base, "tilt_2kN (deg)") > 0.3
     # freeing the rotation can only let the cage sink further (fewer constraints)
     assert _num(base, "free_locked_ratio (-)") >= 1.0
-    # Young's modulus x 0.8 / x 1.3: at 1 kN the foam is mostly elastic, so the
-    # subsidence falls with E; an all-elastic response would scale as 1/E exactly
-    # (ratio 1.3/0.8), plastic flow (its yield unscaled) only brings the ratio nearer 1
-    s_lo, s_b, s_hi = (_num(r, "subsidence_1kN (mm)") for r in (lo, base, hi))
-    assert s_lo > s_b > s_hi
-    assert 1.0 < s_lo / s_hi <= 1.3 / 0.8 * 1.03
+    # Young's modulus x 1.3: at 1 kN the foam is mostly elastic, so the subsidence
+    # falls with E; an all-elastic response would scale as 1/E exactly (ratio 1.3),
+    # plastic flow (its yield unscaled) only brings the ratio nearer 1
+    s_b, s_hi = (_num(r, "subsidence_1kN (mm)") for r in (base, hi))
+    assert 1.0 < s_b / s_hi <= 1.3 * 1.03
+    # failure at the datasheet strengths: no particle reaches the criterion by 2 kN
+    # here, so the option changes nothing (to the table's digits); at half of them
+    # particles fail and the cage can only sink further
+    assert _num(sheet, "failed_share (-)") == 0.0 and _num(base, "failed_share (-)") == 0.0
+    for k in ("subsidence_2kN (mm)", "tilt_2kN (deg)", "subsidence_peak (mm)"):
+        assert sheet[k] == base[k]
+    assert _num(weak, "failed_share (-)") > 0.0
+    assert _num(weak, "subsidence_peak (mm)") > _num(base, "subsidence_peak (mm)")
     assert (out / "tornado.png").stat().st_size > 10_000
-    assert s["not_varied"] and s["oat_subsidence_peak"][0]["factor"] == "youngs_modulus"
+    assert s["not_varied"] and {e["factor"] for e in s["oat_subsidence_peak"]} == {
+        "youngs_modulus", "failure_strength"}
     spec = json.loads((out / "study.json").read_text())["spec"]
     assert spec["resolution"] == 4 and spec["ramp_transits"] == FAST
 
