@@ -57,3 +57,11 @@ def test_escaped_particle_is_reported():
         sim.step()
     assert info.value.quantity == "position"
     assert info.value.particle == victim
+
+
+def test_simulation_error_survives_pickling():
+    # a study's worker process hands its failure to the parent by pickle
+    import pickle
+    e = pickle.loads(pickle.dumps(SimulationError(7, 3, "position", "left the domain box", 6)))
+    assert (e.step, e.particle, e.quantity, e.good_step) == (7, 3, "position", 6)
+    assert "left the domain box" in str(e)

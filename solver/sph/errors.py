@@ -21,3 +21,9 @@ class SimulationError(RuntimeError):
         self.good_step = good_step
         super().__init__(f"SPH step {step}: particle {particle}: {quantity}: {detail} "
                          f"(state rolled back to step {good_step})")
+
+    def __reduce__(self):
+        # rebuilt from its fields: a worker process's failure must reach the parent
+        # (the default, cls(message), fails there and breaks the whole process pool)
+        return (type(self), (self.step, self.particle, self.quantity, self.detail,
+                             self.good_step))
