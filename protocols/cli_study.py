@@ -14,7 +14,9 @@ indices, run counts and wall times). The table is rewritten as each point finish
 so an interrupted study keeps every finished point; `--resume` continues the study
 in DIR (the same command plus --resume): its finished points are kept, checked
 against this study's factor values, and only the others run.
-Exit status: 0 every run finished, 4 some runs failed (their rows are empty), 5
+Exit status: 0 every run finished, 4 some runs failed (their rows are empty) or
+were stopped by the solver (their rows hold the figures up to the stop, and
+`stopped` says why and at what force), 5
 interrupted, 2 bad input (nothing run).
 """
 from __future__ import annotations
@@ -174,7 +176,8 @@ def _sensitivity(args) -> int:
         print(f"vivo-bench study: interrupted after {state['runs']} runs; the finished "
               f"points are in {csv_path}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return EXIT_ABORTED if res.failed else EXIT_COMPLETED
+    stopped = any(r.get("stopped") for r in res.rows)
+    return EXIT_ABORTED if res.failed or stopped else EXIT_COMPLETED
 
 
 def _raise_interrupt(signum, frame):
@@ -217,6 +220,8 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
         "interrupted": res.interrupted, "runs": len(res.run_wall_s) + len(res.failed),
         "resumed_points": res.resumed,
         "failed": [{"point": k, "constraint": c, "error": e} for k, c, e in res.failed],
+        "stopped": [{"point": r["point"], "why": r["stopped"]} for r in res.rows
+                    if r.get("stopped")],
         "baseline": base,
         "oat_subsidence_peak": oat_effects(res, "subsidence_peak"),
         "oat_tilt_peak": oat_effects(res, "tilt_peak"),

@@ -248,9 +248,13 @@ class RunTask:
 
 def run_one(task: RunTask) -> dict:
     """Run one ramp (in a worker): its metrics, particles, SPH steps and wall time.
-    A SimulationError is the task's failure (the executor reports it)."""
+    A ramp the solver stops (SimulationError, e.g. a failed particle squeezed out of
+    the domain) keeps its figures up to the last good state, with `stopped` saying
+    why and at what applied force; any other error is the task's failure (the
+    executor reports it)."""
     from solver.materials.layout import S_FAILED
     from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
+    from solver.sph.errors import SimulationError
     case = case_input(task.family, task.values)
     model = build_model(case, task.resolution)
     # the pace made explicit (the driver's RAMP_TRANSITS by default): the applied load
@@ -258,19 +262,31 @@ def run_one(task: RunTask) -> dict:
     transits = RAMP_TRANSITS if task.ramp_transits is None else task.ramp_transits
     ramp_time = transits * case.edge_m / effective_wave_speed(model)
     t0 = time.perf_counter()
-    r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
-                        model=model, friction=case.cage_friction, ramp_time=ramp_time,
-                        cage_edge_radius=case.cage_edge_radius_m, load_path=LOAD_PATH,
-                        samples=int(SAMPLES * (1.0 + PEAK_HOLD)))
-    h = r.history.arrays()
+    stopped = None
+    try:
+        r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
+                            model=model, friction=case.cage_friction, ramp_time=ramp_time,
+                            cage_edge_radius=case.cage_edge_radius_m, load_path=LOAD_PATH,
+                            samples=int(SAMPLES * (1.0 + PEAK_HOLD)))
+        hist, ke, steps = r.history, r.max_ke_ratio, r.sim.steps
+    except SimulationError as err:
+        hist = getattr(err, "history", None)
+        if hist is None or len(hist.time_s) < 2:
+            raise
+        from solver.sph.drivers import _max_ke_ratio     # the driver's own measure
+        stopped, ke, steps = str(err), _max_ke_ratio(hist, 0.0), err.good_step
+    h = hist.arrays()
     if not (np.all(np.isfinite(h["pose"])) and np.all(np.isfinite(h["force_n"]))):
         raise RuntimeError("non-finite cage pose or force in the ramp's history")
     path = np.asarray(LOAD_PATH)
     applied = task.max_force_n * np.interp(h["time_s"] / ramp_time, path[:, 0], path[:, 1])
-    m = ramp_metrics(applied, h["pose"], case.weak_direction, r.max_ke_ratio)
-    failed = int(np.count_nonzero(r.sim.p.state[:, S_FAILED] > 0.0))
-    return {"metrics": m.to_dict(), "particles": int(r.sim.p.n), "sph_steps": int(r.sim.steps),
-            "failed_particles": failed, "wall_s": time.perf_counter() - t0}
+    if stopped is not None:
+        stopped = f"at {applied[-1]:.0f} N applied: {stopped}"
+    m = ramp_metrics(applied, h["pose"], case.weak_direction, ke)
+    # the solver's particles are the model's (rolled back to the last good state)
+    failed = int(np.count_nonzero(model.particles.state[:, S_FAILED] > 0.0))
+    return {"metrics": m.to_dict(), "particles": int(model.particles.n), "sph_steps": int(steps),
+            "failed_particles": failed, "stopped": stopped, "wall_s": time.perf_counter() - t0}
 
 
 def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
@@ -305,6 +321,8 @@ def row_of(point: StudyPoint, free: dict | None, locked: dict | None) -> dict:
     row["subsidence_locked_peak"] = sub_l
     row["free_locked_ratio"] = (m.subsidence_end_mm / sub_l if m and sub_l else None)
     row["max_ke_ratio"] = m.max_ke_ratio if m else None
+    row["stopped"] = (free.get("stopped") if free else None) or (
+        locked.get("stopped") and f"locked twin {locked['stopped']}" if locked else None)
     nf = free.get("failed_particles") if free else None
     row["failed_share"] = nf / free["particles"] if nf is not None and free["particles"] else None
     return row
@@ -317,7 +335,7 @@ FIGURE_COLUMNS = (
     ("tilt_4kN", "deg"), ("subsidence_peak", "mm"), ("tilt_peak", "deg"),
     ("tilt_steepens_at", "N"), ("tilt_reversal", "deg"), ("tilt_reverses", ""),
     ("icr_toward_strong", "mm"), ("icr_where", ""), ("subsidence_locked_peak", "mm"),
-    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"), ("failed_share", "-"),
+    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"), ("failed_share", "-"), ("stopped", ""),
 )
 HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""))
 
@@ -359,7 +377,7 @@ def write_csv(path, rows: list[dict]) -> None:
 
 
 #: Columns read back as text (the rest are numbers, yes / no, or empty).
-TEXT_COLUMNS = ("point", "design", "factor", "end", "icr_where", "layout")
+TEXT_COLUMNS = ("point", "design", "factor", "end", "icr_where", "layout", "stopped")
 
 
 def read_csv(path) -> dict:

@@ -306,3 +306,37 @@ def test_pooled_morris_takes_complete_trajectories_of_several_seeds(monkeypatch,
                       locked="none", resolution=4, ranges={"k": (0.9, 1.1)})
     with pytest.raises(StudyError, match="same factors"):
         study.pooled_morris([pooled[0], (other, pooled[1][1])])
+
+
+def test_a_ramp_the_solver_stops_keeps_its_figures_up_to_the_stop(monkeypatch):
+    # a stand-in driver whose run stops (as a failed particle squeezed out of the
+    # domain does) at 3/4 of the ramp, the cage sinking 1 mm per kN until then
+    import solver.sph.drivers as drivers
+    from protocols.study import RunTask, row_of, run_one, StudyPoint
+    from protocols.study_factors import resolve_values
+    from solver.sph.errors import SimulationError
+
+    def stops(max_force, *, ramp_time, **kw):
+        h = drivers.History()
+        for t in np.linspace(0.0, 0.75 * ramp_time, 151):
+            f = max_force * t / ramp_time
+            h.time_s.append(t)
+            h.depth_m.append(f * 1e-6)
+            h.force_n.append(f)
+            h.wrench.append(np.zeros(6))
+            h.pose.append(np.array([0.0, 0.0, -f * 1e-6, 0.0, 0.0, 0.0]))
+            h.kinetic_j.append(1e-3)
+            h.internal_j.append(1.0)
+        err = SimulationError(9000, 12, "position", "left the domain box", 8990)
+        err.history = h
+        raise err
+
+    monkeypatch.setattr(drivers, "cage_force_ramp", stops)
+    v = resolve_values({})
+    r = run_one(RunTask("oat-base", "free", "CF-Issa", 4, 4000.0, v, 100.0))
+    assert r["stopped"].startswith("at 3000 N applied: SPH step 9000")
+    m = r["metrics"]
+    assert m["subsidence_mm"]["3kN"] == pytest.approx(3.0, rel=1e-6)
+    assert m["subsidence_mm"]["4kN"] is None and r["sph_steps"] == 8990
+    assert m["max_ke_ratio"] == pytest.approx(1e-3)
+    assert "left the domain box" in row_of(StudyPoint("oat-base", "oat", "", "", v), r, None)["stopped"]
