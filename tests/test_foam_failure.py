@@ -82,6 +82,18 @@ def test_single_point_fails_in_pure_shear_at_the_shear_strength_then_keeps_compr
     assert np.all(s == 0.0)               # net tension: nothing
 
 
+def test_single_point_crushes_in_compression_without_failing():
+    # uniaxial strain in compression well past where the Mohr-Coulomb line meets
+    # uniaxial compression: no principal stress is tensile, so the foam only crushes
+    mat = with_failure(preset("CF-Issa-30"))
+    step = _point(mat)
+    m = mat.p_wave_modulus_pa
+    d = -mat.failure.uniaxial_compression_pa() / m / 20.0
+    for _ in range(400):
+        s, failed = step([0, 0, d, 0, 0, 0])
+    assert not failed and -s[2] > 1.5 * mat.failure.uniaxial_compression_pa()
+
+
 def test_single_point_fails_in_hydrostatic_tension_at_the_tensile_strength():
     mat = with_failure(preset("CF-Issa-30"))
     k, ft = mat.bulk_modulus_pa, mat.failure.tensile_pa

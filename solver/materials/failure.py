@@ -2,12 +2,14 @@
 
 Criterion (principal stresses s1 >= s2 >= s3, tension positive), either of
 - tension: s1 >= sigma_t (a tension cut-off);
-- shear, Mohr-Coulomb: (s1 - s3) / 2 + (s1 + s3) / 2 sin(phi) >= tau_s, with tau_s
-  the strength in pure shear (c cos phi) and sin(phi) = 2 tau_s / sigma_t - 1, so
-  the line passes through uniaxial tension at sigma_t. Compression raises the shear
-  strength (phi > 0): the crushing under a cage stays the plasticity's business
-  (in uniaxial compression the line lies at 2 tau_s / (1 - sin phi), 2.2 and 1.15
-  times the 20 and 30 PCF compressive strengths).
+- shear, Mohr-Coulomb, where a principal stress is tensile (s1 > 0):
+  (s1 - s3) / 2 + (s1 + s3) / 2 sin(phi) >= tau_s, with tau_s the strength in pure
+  shear (c cos phi) and sin(phi) = 2 tau_s / sigma_t - 1, so the line passes through
+  uniaxial tension at sigma_t. Without principal tension the foam crushes (the
+  plasticity's cap) and does not fail: the line, fitted to tension and shear, meets
+  uniaxial compression at 2 tau_s / (1 - sin phi), only 2.2 and 1.15 times the 20 and
+  30 PCF crush stresses, and without this gate the column under a cage failed at 3.3
+  kN and the block collapsed (benchmarks/results/failure_cage_6_ungated).
 A failed particle keeps compressive pressure only: no tension, no deviatoric stress;
 its pressure follows the foam's own response to the volumetric strain
 (solver/sph/stress.py). Strengths come from the Sawbones datasheet's tensile and shear

@@ -8,7 +8,7 @@ magnitude to round-off; then `update_point` applies the small-strain increment
 D dt (tensorial Voigt) in the rotated frame.
 Failure option (crushable foam with a `failure` criterion, solver/materials/failure.py;
 off where P_FT <= 0): after the update, a particle whose stress reaches the tension
-cut-off or the Mohr-Coulomb shear line is flagged failed (state S_FAILED = 1, for
+cut-off, or the Mohr-Coulomb shear line while a principal stress is tensile, is flagged failed (state S_FAILED = 1, for
 good); from then on it carries compressive pressure only, no tension and no
 deviatoric stress, its pressure following the foam's own response to the
 volumetric part of its strain increments (the shear part is dropped). A failed
@@ -161,11 +161,17 @@ def principal_extremes(s0, s1, s2, s3, s4, s5):
 @njit(cache=True)
 def fails(par, sig) -> bool:
     """The failure criterion of a material row (solver/materials/failure.py): the
-    largest principal stress at the tensile strength P_FT, or the Mohr-Coulomb line
-    (s1 - s3)/2 + (s1 + s3)/2 sin(phi) >= P_FS (tension positive)."""
+    largest principal stress at the tensile strength P_FT, or, with some principal
+    tension (s1 > 0), the Mohr-Coulomb line (s1 - s3)/2 + (s1 + s3)/2 sin(phi) >= P_FS
+    (tension positive)."""
     s1, s3 = principal_extremes(sig[0], sig[1], sig[2], sig[3], sig[4], sig[5])
     if s1 >= par[P_FT]:
         return True
+    # no principal tension: the foam crushes (the plasticity's cap) rather than
+    # fractures; the line fitted to tension and shear would otherwise fail it in
+    # uniaxial compression at 1.15-2.2 times its crush stress
+    if s1 <= 0.0:
+        return False
     return 0.5 * (s1 - s3) + 0.5 * (s1 + s3) * par[P_FSIN] >= par[P_FS]
 
 
