@@ -4,14 +4,19 @@ subsidence and tilt (protocols/study.py).
     vivo-bench study sensitivity --out DIR [--resolution N] [--workers N | --scheduler
         tcp://HOST:PORT] [--design oat|morris|both] [--factors a,b,...]
         [--set FACTOR=VALUE ...] [--range FACTOR=LO:HI ...] [--trajectories N] [--seed N] [--locked all|base|none]
-        [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--overwrite] [--json] [--quiet]
+        [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--ramp-transits N]
+        [--overwrite | --resume] [--json] [--quiet]
 
 Writes into DIR: study.csv (one row per point, units in the header), tornado.png
 (OAT), morris.csv (Morris mu*, mu, sigma per factor and output) and study.json (the
 command, the spec, the factors' ranges, what the solver cannot vary yet, the Morris
 indices, run counts and wall times). The table is rewritten as each point finishes,
-so an interrupted study keeps every finished point.
-Exit status: 0 every run finished, 4 some runs failed (their rows are empty), 5
+so an interrupted study keeps every finished point; `--resume` continues the study
+in DIR (the same command plus --resume): its finished points are kept, checked
+against this study's factor values, and only the others run.
+Exit status: 0 every run finished, 4 some runs failed (their rows are empty) or
+were stopped by the solver (their rows hold the figures up to the stop, and
+`stopped` says why and at what force), 5
 interrupted, 2 bad input (nothing run).
 """
 from __future__ import annotations
@@ -32,7 +37,7 @@ def register(sub) -> None:
 
     from solver.materials import FOAM_FAMILIES
 
-    from .study import DESIGNS, LOCKED_CHOICES, RESOLUTION_RANGE
+    from .study import DESIGNS, LOCKED_CHOICES, RAMP_TRANSITS_RANGE, RESOLUTION_RANGE
     from .study_factors import FACTORS
     p = sub.add_parser("study", help="studies over the SPH specimen (sensitivity)")
     ss = p.add_subparsers(dest="study", required=True)
@@ -64,7 +69,13 @@ def register(sub) -> None:
                         "subsidence ratio (default all)")
     s.add_argument("--material", default="CF-Issa", choices=sorted(FOAM_FAMILIES))
     s.add_argument("--max-force-kn", type=float, default=4.0, help="ramp peak (default 4 kN)")
+    s.add_argument("--ramp-transits", type=float, default=None,
+                   help=f"the ramp's duration in P-wave transits of the block, "
+                        f"{RAMP_TRANSITS_RANGE[0]:g}-{RAMP_TRANSITS_RANGE[1]:g} (default: the "
+                        f"SPH driver's pace, 300; faster is less quasi-static)")
     s.add_argument("--overwrite", action="store_true", help="replace the files in --out")
+    s.add_argument("--resume", action="store_true",
+                   help="continue the study in --out: keep its finished points, run the rest")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=_sensitivity)
@@ -93,7 +104,7 @@ def _spec(args):
     spec = StudySpec(family=args.material, resolution=args.resolution,
                      max_force_n=args.max_force_kn * 1e3, design=args.design, factors=factors,
                      trajectories=args.trajectories, seed=args.seed, locked=args.locked,
-                     base=base, ranges=ranges)
+                     base=base, ranges=ranges, ramp_transits=args.ramp_transits)
     spec.check()
     return spec, workers
 
@@ -115,9 +126,19 @@ def _sensitivity(args) -> int:
     from .progress import Progress
     from .study import run_study, write_csv
 
+    from .outputs import check_file
+    from .study import finished_rows, read_csv
     spec, workers = _spec(args)
     _memory_check(spec, workers)
-    out = check_folder("--out", args.out, OUTPUT_NAMES, args.overwrite)
+    done = {}
+    if args.resume:
+        # the table is continued (it must exist); the other files are rewritten
+        table = check_file("--out", os.path.join(args.out, "study.csv"), args.overwrite,
+                           resume=True)
+        done = finished_rows(spec, read_csv(table), str(table))
+        out = check_folder("--out", args.out, OUTPUT_NAMES[1:], True)
+    else:
+        out = check_folder("--out", args.out, OUTPUT_NAMES, args.overwrite)
     n_points = len(spec.points())
     prepare_folder(out)
     csv_path = out / "study.csv"
@@ -135,7 +156,8 @@ def _sensitivity(args) -> int:
         # an interrupt waits for the runs in progress (the executor's pool shuts down
         # cleanly), then the finished points are written with their figure
         res = run_study(spec, workers, args.scheduler,
-                        on_row=lambda rows: write_csv(csv_path, rows), on_run=on_run)
+                        on_row=lambda rows: write_csv(csv_path, rows), on_run=on_run,
+                        done_rows=done)
     finally:
         signal.signal(signal.SIGTERM, old)
     bar.close("interrupted" if res.interrupted else "")
@@ -154,7 +176,8 @@ def _sensitivity(args) -> int:
         print(f"vivo-bench study: interrupted after {state['runs']} runs; the finished "
               f"points are in {csv_path}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return EXIT_ABORTED if res.failed else EXIT_COMPLETED
+    stopped = any(r.get("stopped") for r in res.rows)
+    return EXIT_ABORTED if res.failed or stopped else EXIT_COMPLETED
 
 
 def _raise_interrupt(signum, frame):
@@ -187,14 +210,18 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
         "spec": {"material": spec.family, "resolution": spec.resolution,
                  "max_force_n": spec.max_force_n, "design": spec.design,
                  "factors": list(spec.factors), "trajectories": spec.trajectories,
-                 "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base)},
+                 "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base),
+                 "ramp_transits": spec.ramp_transits},
         "factors": {n: {"unit": f.unit, "label": f.label, "kind": f.kind, "default": f.default,
                         "range": list(f.levels) if f.kind == "level" else [f.lo, f.hi]}
                     for n, f in ((n, spec.factor(n)) for n in FACTORS)},
         "not_varied": NOT_VARIED,
         "points": n_points, "points_finished": len(res.rows) if res.interrupted else n_points,
         "interrupted": res.interrupted, "runs": len(res.run_wall_s) + len(res.failed),
+        "resumed_points": res.resumed,
         "failed": [{"point": k, "constraint": c, "error": e} for k, c, e in res.failed],
+        "stopped": [{"point": r["point"], "why": r["stopped"]} for r in res.rows
+                    if r.get("stopped")],
         "baseline": base,
         "oat_subsidence_peak": oat_effects(res, "subsidence_peak"),
         "oat_tilt_peak": oat_effects(res, "tilt_peak"),

@@ -40,6 +40,11 @@ LOCKED_CHOICES = ("all", "base", "none")
 MORRIS_LEVELS = 4
 TRAJECTORY_RANGE = (2, 50)
 MAX_FORCE_RANGE_N = (500.0, 6000.0)
+#: The ramp's pace in P-wave transits of the block (None: the driver's,
+#: solver.sph.drivers.RAMP_TRANSITS, 300). Faster reads less: at 4 per edge and 2 kN,
+#: 0.37 mm and 0.73 deg at 100 transits against 0.41 mm and 0.87 deg at 300; below
+#: 100 the foam lags the load by more than that.
+RAMP_TRANSITS_RANGE = (100.0, 3000.0)
 FREE = (False,) * 6
 #: Rotation-locked cage, lateral translations held: the BSJ-like constraint.
 LOCKED = (True, True, False, True, True, True)
@@ -63,6 +68,7 @@ class StudySpec:
     trajectories: int = 4
     seed: int = 0
     locked: str = "all"       # rotation-locked twin run: all | base | none
+    ramp_transits: float | None = None   # the ramp's duration in P-wave transits (None: the driver's)
     base: dict = field(default_factory=dict)      # --set overrides of the baseline
     ranges: dict = field(default_factory=dict)    # --range overrides: name -> (lo, hi)
 
@@ -77,6 +83,11 @@ class StudySpec:
         if not (math.isfinite(self.max_force_n) and flo <= self.max_force_n <= fhi):
             raise StudyError("--max-force-kn", self.max_force_n / 1e3,
                              f"{flo / 1e3:g} to {fhi / 1e3:g} kN")
+        tlo, thi = RAMP_TRANSITS_RANGE
+        if self.ramp_transits is not None and not (
+                math.isfinite(self.ramp_transits) and tlo <= self.ramp_transits <= thi):
+            raise StudyError("--ramp-transits", self.ramp_transits,
+                             f"{tlo:g} to {thi:g} P-wave transits of the block")
         for name in self.factors:
             if name not in FACTORS:
                 raise StudyError("--factors", name, "one of " + ", ".join(FACTORS))
@@ -232,29 +243,50 @@ class RunTask:
     resolution: int
     max_force_n: float
     values: dict
+    ramp_transits: float | None = None
 
 
 def run_one(task: RunTask) -> dict:
     """Run one ramp (in a worker): its metrics, particles, SPH steps and wall time.
-    A SimulationError is the task's failure (the executor reports it)."""
+    A ramp the solver stops (SimulationError, e.g. a failed particle squeezed out of
+    the domain) keeps its figures up to the last good state, with `stopped` saying
+    why and at what applied force; any other error is the task's failure (the
+    executor reports it)."""
+    from solver.materials.layout import S_FAILED
     from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
+    from solver.sph.errors import SimulationError
     case = case_input(task.family, task.values)
     model = build_model(case, task.resolution)
-    # the driver's default pace, made explicit: the applied load is read off it
-    ramp_time = RAMP_TRANSITS * case.edge_m / effective_wave_speed(model)
+    # the pace made explicit (the driver's RAMP_TRANSITS by default): the applied load
+    # is read off it
+    transits = RAMP_TRANSITS if task.ramp_transits is None else task.ramp_transits
+    ramp_time = transits * case.edge_m / effective_wave_speed(model)
     t0 = time.perf_counter()
-    r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
-                        model=model, friction=case.cage_friction, ramp_time=ramp_time,
-                        cage_edge_radius=case.cage_edge_radius_m, load_path=LOAD_PATH,
-                        samples=int(SAMPLES * (1.0 + PEAK_HOLD)))
-    h = r.history.arrays()
+    stopped = None
+    try:
+        r = cage_force_ramp(task.max_force_n, locked=FREE if task.constraint == "free" else LOCKED,
+                            model=model, friction=case.cage_friction, ramp_time=ramp_time,
+                            cage_edge_radius=case.cage_edge_radius_m, load_path=LOAD_PATH,
+                            samples=int(SAMPLES * (1.0 + PEAK_HOLD)))
+        hist, ke, steps = r.history, r.max_ke_ratio, r.sim.steps
+    except SimulationError as err:
+        hist = getattr(err, "history", None)
+        if hist is None or len(hist.time_s) < 2:
+            raise
+        from solver.sph.drivers import _max_ke_ratio     # the driver's own measure
+        stopped, ke, steps = str(err), _max_ke_ratio(hist, 0.0), err.good_step
+    h = hist.arrays()
     if not (np.all(np.isfinite(h["pose"])) and np.all(np.isfinite(h["force_n"]))):
         raise RuntimeError("non-finite cage pose or force in the ramp's history")
     path = np.asarray(LOAD_PATH)
     applied = task.max_force_n * np.interp(h["time_s"] / ramp_time, path[:, 0], path[:, 1])
-    m = ramp_metrics(applied, h["pose"], case.weak_direction, r.max_ke_ratio)
-    return {"metrics": m.to_dict(), "particles": int(r.sim.p.n), "sph_steps": int(r.sim.steps),
-            "wall_s": time.perf_counter() - t0}
+    if stopped is not None:
+        stopped = f"at {applied[-1]:.0f} N applied: {stopped}"
+    m = ramp_metrics(applied, h["pose"], case.weak_direction, ke)
+    # the solver's particles are the model's (rolled back to the last good state)
+    failed = int(np.count_nonzero(model.particles.state[:, S_FAILED] > 0.0))
+    return {"metrics": m.to_dict(), "particles": int(model.particles.n), "sph_steps": int(steps),
+            "failed_particles": failed, "stopped": stopped, "wall_s": time.perf_counter() - t0}
 
 
 def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
@@ -263,7 +295,7 @@ def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
         both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
         for c in (("free", "locked") if both else ("free",)):
             out.append(((p.key, c), RunTask(p.key, c, spec.family, spec.resolution,
-                                            spec.max_force_n, p.values)))
+                                            spec.max_force_n, p.values, spec.ramp_transits)))
     return out
 
 
@@ -289,6 +321,10 @@ def row_of(point: StudyPoint, free: dict | None, locked: dict | None) -> dict:
     row["subsidence_locked_peak"] = sub_l
     row["free_locked_ratio"] = (m.subsidence_end_mm / sub_l if m and sub_l else None)
     row["max_ke_ratio"] = m.max_ke_ratio if m else None
+    row["stopped"] = (free.get("stopped") if free else None) or (
+        locked.get("stopped") and f"locked twin {locked['stopped']}" if locked else None)
+    nf = free.get("failed_particles") if free else None
+    row["failed_share"] = nf / free["particles"] if nf is not None and free["particles"] else None
     return row
 
 
@@ -299,7 +335,7 @@ FIGURE_COLUMNS = (
     ("tilt_4kN", "deg"), ("subsidence_peak", "mm"), ("tilt_peak", "deg"),
     ("tilt_steepens_at", "N"), ("tilt_reversal", "deg"), ("tilt_reverses", ""),
     ("icr_toward_strong", "mm"), ("icr_where", ""), ("subsidence_locked_peak", "mm"),
-    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"),
+    ("free_locked_ratio", "-"), ("max_ke_ratio", "-"), ("failed_share", "-"), ("stopped", ""),
 )
 HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""))
 
@@ -327,7 +363,7 @@ def write_csv(path, rows: list[dict]) -> None:
     """The table, one row per point, units in the header (`name (unit)`); an empty
     cell is a figure that does not exist (a failed run, a force the ramp did not
     reach) or a factor at its preset value / off (plastic_poisson, yield_contrast,
-    tension_cutoff)."""
+    tension_cutoff, failure_strength)."""
     import csv
     cols = columns()
     tmp = f"{path}.part"
@@ -340,6 +376,59 @@ def write_csv(path, rows: list[dict]) -> None:
     os.replace(tmp, path)
 
 
+#: Columns read back as text (the rest are numbers, yes / no, or empty).
+TEXT_COLUMNS = ("point", "design", "factor", "end", "icr_where", "layout", "stopped")
+
+
+def read_csv(path) -> dict:
+    """The rows of a study table written by write_csv, by point key, typed as row_of
+    makes them (numbers, True / False for yes / no, None for an empty cell)."""
+    import csv
+    with open(path, newline="") as fh:
+        rd = csv.reader(fh)
+        head = [h.split(" (")[0] for h in next(rd)]
+        rows = {}
+        for r in rd:
+            row = {}
+            for name, cell in zip(head, r):
+                if cell == "":
+                    row[name] = None
+                elif name in TEXT_COLUMNS:
+                    row[name] = cell
+                elif cell in ("yes", "no"):
+                    row[name] = cell == "yes"
+                else:
+                    row[name] = float(cell)
+            rows[row["point"]] = row
+    return rows
+
+
+def _same_value(a, b) -> bool:
+    if a is None or b is None or isinstance(a, str) or isinstance(b, str):
+        return (a is None and b is None) or str(a) == str(b)
+    return abs(float(a) - float(b)) <= 1e-5 * max(abs(float(a)), abs(float(b)), 1e-12)
+
+
+def finished_rows(spec: "StudySpec", table: dict, source: str = "study.csv") -> dict:
+    """The rows of `table` (read_csv) that are finished points of `spec`: the same
+    key and factor values (to the table's 6 digits) with every run it needs present.
+    A row of another study is refused (StudyError naming --resume)."""
+    done = {}
+    for p in spec.points():
+        row = table.get(p.key)
+        if row is None:
+            continue
+        for n in FACTORS:
+            if not _same_value(p.values[n], row.get(n)):
+                raise StudyError("--resume", source, f"a table of this study (point {p.key}: "
+                                 f"{n} is {row.get(n)!r} there, {p.values[n]!r} here)")
+        both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
+        if row.get("subsidence_peak") is not None and (
+                not both or row.get("subsidence_locked_peak") is not None):
+            done[p.key] = {**row, **{n: p.values[n] for n in FACTORS}}
+    return done
+
+
 @dataclass
 class StudyResult:
     spec: StudySpec
@@ -350,27 +439,30 @@ class StudyResult:
     run_wall_s: list         # wall time of each finished run (s)
     morris: dict
     interrupted: bool = False    # Ctrl-C / SIGTERM: the rows are the points finished
+    resumed: int = 0             # points taken from the table being continued
 
     def baseline(self) -> dict | None:
         return next((r for r in self.rows if r["point"] == "oat-base"), None)
 
 
 def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
-              on_row=None, on_run=None) -> StudyResult:
+              on_row=None, on_run=None, done_rows: dict | None = None) -> StudyResult:
     """Run every point of `spec` (checked) through protocols.executor; `on_row(rows)`
     gets the rows finished so far (point order) after each point completes, `on_run(done,
-    total)` after each run."""
+    total)` after each run. `done_rows` (finished_rows: a study being resumed) are
+    kept as they are and their points not run again."""
     from .executor import run_tasks
     spec.check()
     points = spec.points()
-    tasks = tasks_of(spec)
+    done_rows = dict(done_rows or {})
+    tasks = [t for t in tasks_of(spec) if t[0][0] not in done_rows]
     need = {p.key: 0 for p in points}
     for (key, _), _t in tasks:
         need[key] += 1
     got: dict = {}
     failed: list = []
     walls: list = []
-    rows: dict = {}
+    rows: dict = {p.key: done_rows[p.key] for p in points if p.key in done_rows}
     by_key = {p.key: p for p in points}
     t0 = time.perf_counter()
 
@@ -407,7 +499,60 @@ def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
         if not interrupted:
             morris = morris_indices([spec.factor(n) for n in spec.factors], mp, outputs)
     return StudyResult(spec, points, ordered, failed, time.perf_counter() - t0, walls, morris,
-                       interrupted)
+                       interrupted, len(done_rows))
+
+
+#: The Morris outputs (row keys) and their units.
+MORRIS_OUTPUTS = {"subsidence_peak": "mm", "tilt_peak": "deg", "free_locked_ratio": "-"}
+
+
+def spec_of_json(d: dict) -> StudySpec:
+    """The StudySpec a study.json describes (its "spec" and the factors' ranges)."""
+    sp = d["spec"]
+    ranges = {n: tuple(f["range"]) for n, f in d["factors"].items()
+              if n in sp["factors"] and f["kind"] != "level"
+              and tuple(f["range"]) != (FACTORS[n].lo, FACTORS[n].hi)}
+    return StudySpec(family=sp["material"], resolution=sp["resolution"],
+                     max_force_n=sp["max_force_n"], design=sp["design"],
+                     factors=tuple(sp["factors"]), trajectories=sp["trajectories"],
+                     seed=sp["seed"], locked=sp["locked"], base=dict(sp["set"]),
+                     ranges=ranges, ramp_transits=sp.get("ramp_transits"))
+
+
+def complete_trajectories(spec: StudySpec, rows: dict) -> list[list[StudyPoint]]:
+    """The Morris trajectories of `spec` whose every point has its figures in `rows`
+    (a study table by point key): an interrupted screening's usable part."""
+    mp = [p for p in spec.points() if p.design == "morris"]
+    k = len(spec.factors) + 1
+    out = []
+    for i in range(0, len(mp), k):
+        traj = mp[i:i + k]
+        if all((rows.get(p.key) or {}).get("subsidence_peak") is not None for p in traj):
+            out.append(traj)
+    return out
+
+
+def pooled_morris(studies: list[tuple[StudySpec, dict]]) -> tuple[int, dict]:
+    """Morris indices over the complete trajectories of several screenings of the same
+    factors and ranges (different seeds): (trajectories used, indices as
+    morris_indices gives them)."""
+    first = studies[0][0]
+    facs = [first.factor(n) for n in first.factors]
+    pts, ys = [], {k: [] for k in MORRIS_OUTPUTS}
+    for spec, rows in studies:
+        mine = [spec.factor(n) for n in spec.factors]
+        if [(f.name, f.lo, f.hi, f.levels) for f in mine] != [
+                (f.name, f.lo, f.hi, f.levels) for f in facs] or spec.base != first.base:
+            raise StudyError("study", spec.seed, "screenings of the same factors, ranges and "
+                             "baseline to pool")
+        for traj in complete_trajectories(spec, rows):
+            for p in traj:
+                pts.append(p)
+                for k in ys:
+                    v = rows[p.key].get(k)
+                    ys[k].append(math.nan if v is None else float(v))
+    r = len(pts) // (len(facs) + 1)
+    return r, (morris_indices(facs, pts, ys) if r >= 2 else {})
 
 
 def oat_effects(result: StudyResult, output: str) -> list[dict]:

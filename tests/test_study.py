@@ -15,10 +15,17 @@ from protocols.study_factors import FACTORS, StudyError
 from protocols.study_metrics import ramp_metrics, tilt_deg
 
 
+#: The tests' ramp pace (P-wave transits; the study's default is 300): a third of the
+#: SPH steps. At 4 per edge it reads ~10 % less subsidence and 16 % less tilt at 2 kN
+#: than 300 transits; what the tests assert (signs, a bound, symmetry) does not move.
+FAST = 100.0
+
+
 def _study(tmp_path, *args):
     out = tmp_path / "study"
     p = subprocess.run([sys.executable, "-m", "protocols.cli", "study", "sensitivity",
-                        "--out", str(out), "--resolution", "4", "--json", "--quiet", *args],
+                        "--out", str(out), "--resolution", "4", "--json", "--quiet",
+                        "--ramp-transits", f"{FAST:g}", *args],
                        capture_output=True, text=True, timeout=600)
     return p, out
 
@@ -37,17 +44,18 @@ def _num(row, key):
 def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path):
     # to 2 kN: at 4 particles per edge the foam under the cage is 2-3 particles deep
     # and its response beyond ~3 kN is not quasi-static (KE ratio 0.5)
-    p, out = _study(tmp_path, "--factors", "youngs_modulus", "--locked", "base",
-                    "--max-force-kn", "2")
+    p, out = _study(tmp_path, "--factors", "youngs_modulus,failure_strength",
+                    "--range", "youngs_modulus=1.0:1.3", "--range", "failure_strength=0.5:1.0",
+                    "--locked", "base", "--max-force-kn", "2")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
     head, rows = _rows(out)
-    # units in the header, one row per point (baseline, E low, E high)
+    # units in the header, one row per point (E's low end is the baseline: not run)
     assert "subsidence_4kN (mm)" in head and "tilt_4kN (deg)" in head
     assert "youngs_modulus (x preset)" in head and "tilt_steepens_at (N)" in head
-    assert [r["point"] for r in rows] == ["oat-base", "oat-youngs_modulus-lo",
-                                          "oat-youngs_modulus-hi"]
-    base, lo, hi = rows
+    assert [r["point"] for r in rows] == ["oat-base", "oat-youngs_modulus-hi",
+                                          "oat-failure_strength-lo", "oat-failure_strength-hi"]
+    base, hi, weak, sheet = rows
     # the figures at 1 and 2 kN exist; 3 and 4 kN lie beyond this ramp's peak
     for r in rows:
         assert all(_num(r, f"subsidence_{kn}kN (mm)") is not None for kn in (1, 2))
@@ -56,29 +64,38 @@ def test_sandwich_tilts_into_the_weak_half_and_stiffer_foam_sinks_less(tmp_path)
     assert _num(base, "tilt_2kN (deg)") > 0.3
     # freeing the rotation can only let the cage sink further (fewer constraints)
     assert _num(base, "free_locked_ratio (-)") >= 1.0
-    # Young's modulus x 0.8 / x 1.3: at 1 kN the foam is mostly elastic, so the
-    # subsidence falls with E; an all-elastic response would scale as 1/E exactly
-    # (ratio 1.3/0.8), plastic flow (its yield unscaled) only brings the ratio nearer 1
-    s_lo, s_b, s_hi = (_num(r, "subsidence_1kN (mm)") for r in (lo, base, hi))
-    assert s_lo > s_b > s_hi
-    assert 1.0 < s_lo / s_hi <= 1.3 / 0.8 * 1.03
+    # Young's modulus x 1.3: at 1 kN the foam is mostly elastic, so the subsidence
+    # falls with E; an all-elastic response would scale as 1/E exactly (ratio 1.3),
+    # plastic flow (its yield unscaled) only brings the ratio nearer 1
+    s_b, s_hi = (_num(r, "subsidence_1kN (mm)") for r in (base, hi))
+    assert 1.0 < s_b / s_hi <= 1.3 * 1.03
+    # failure at the datasheet strengths: no particle reaches the criterion by 2 kN
+    # here, so the option changes nothing (to the table's digits); at half of them
+    # particles fail and the cage can only sink further
+    assert _num(sheet, "failed_share (-)") == 0.0 and _num(base, "failed_share (-)") == 0.0
+    for k in ("subsidence_2kN (mm)", "tilt_2kN (deg)", "subsidence_peak (mm)"):
+        assert sheet[k] == base[k]
+    assert _num(weak, "failed_share (-)") > 0.0
+    assert _num(weak, "subsidence_peak (mm)") > _num(base, "subsidence_peak (mm)")
     assert (out / "tornado.png").stat().st_size > 10_000
-    assert s["not_varied"] and s["oat_subsidence_peak"][0]["factor"] == "youngs_modulus"
-    assert json.loads((out / "study.json").read_text())["spec"]["resolution"] == 4
+    assert s["not_varied"] and {e["factor"] for e in s["oat_subsidence_peak"]} == {
+        "youngs_modulus", "failure_strength"}
+    spec = json.loads((out / "study.json").read_text())["spec"]
+    assert spec["resolution"] == 4 and spec["ramp_transits"] == FAST
 
 
-def test_symmetric_block_never_tilts(tmp_path):
-    p, out = _study(tmp_path, "--set", "layout=uniform", "--factors", "block_edge",
-                    "--locked", "none", "--max-force-kn", "2")
-    assert p.returncode == 0, p.stderr
-    _, rows = _rows(out)
-    assert [r["block_edge (mm)"] for r in rows] == ["22.4", "25.4"]
-    for r in rows:
-        assert _num(r, "subsidence_2kN (mm)") > 0.1
-        # mirror symmetry about the cage's mid-plane: any tilt is round-off
-        for kn in (1, 2):
-            assert abs(_num(r, f"tilt_{kn}kN (deg)")) < 1e-6
-        assert r["tilt_steepens_at (N)"] == "" and r["tilt_reverses"] == "no"
+def test_symmetric_block_never_tilts():
+    # one ramp in this process (the CLI is the test above's): the weak foam only
+    from protocols.study import RunTask, run_one
+    from protocols.study_factors import resolve_values
+    r = run_one(RunTask("oat-base", "free", "CF-Issa", 4, 2000.0,
+                        resolve_values({"layout": "uniform"}), FAST))
+    m = r["metrics"]
+    assert m["subsidence_mm"]["2kN"] > 0.1
+    # mirror symmetry about the cage's mid-plane: any tilt is round-off
+    for kn in ("1kN", "2kN"):
+        assert abs(m["tilt_deg"][kn]) < 1e-6
+    assert m["tilt_steepens_at_n"] is None and not m["tilt_reverses"]
 
 
 def test_bad_input_is_refused_before_any_run(tmp_path):
@@ -90,7 +107,8 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
                        (["--factors", "k", "--set", "cage_friction=-0.1"], "--set"),
                        (["--factors", "k", "--set", "layout=diagonal"], "--set"),
                        (["--design", "morris", "--factors", "k"], "--factors"),
-                       (["--factors", "k", "--workers", "0"], "--workers")):
+                       (["--factors", "k", "--workers", "0"], "--workers"),
+                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits")):
         assert main(["study", "sensitivity", "--out", str(out), *argv]) == 2
         assert not out.exists()
     out.mkdir()
@@ -221,3 +239,104 @@ def test_study_orchestration_merges_twins_and_screens(monkeypatch, tmp_path):
     assert res.morris["tilt_peak"]["layout"]["mu_star"] == pytest.approx(3.0)
     study.write_csv(tmp_path / "t.csv", res.rows)
     assert tornado(res, str(tmp_path / "t.png"))
+
+
+def test_resume_keeps_the_finished_points_and_runs_the_rest(monkeypatch, tmp_path, capsys):
+    # the stand-in ramp (forked workers inherit the patch); the CLI as a user runs it
+    import protocols.study as study
+    from protocols.cli import main
+    monkeypatch.setattr(study, "run_one", _linear_ramp)
+    out = tmp_path / "s"
+    argv = ["study", "sensitivity", "--out", str(out), "--resolution", "4", "--design", "both",
+            "--factors", "plateau_slope,layout", "--trajectories", "2", "--locked", "base",
+            "--json", "--quiet"]
+    assert main(argv) == 0
+    full = json.loads(capsys.readouterr().out)
+    head, rows = _rows(out)
+    # an interrupted study: the first four points kept, the baseline's locked twin lost
+    lines = (out / "study.csv").read_text().splitlines()
+    cut = [lines[0], *lines[1:5]]
+    i_loc = head.index("subsidence_locked_peak (mm)")
+    base = cut[1].split(",")
+    base[i_loc] = ""
+    cut[1] = ",".join(base)
+    (out / "study.csv").write_text("\n".join(cut) + "\n")
+    assert main(argv) == 2                                     # exists: --resume or --overwrite
+    assert main([*argv, "--resume", "--overwrite"]) == 2
+    capsys.readouterr()
+    assert main([*argv, "--resume"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    # three finished points kept; the baseline (its twin missing) and the rest run again
+    assert s["resumed_points"] == 3 and s["runs"] == full["runs"] - 3
+    _, again = _rows(out)
+    assert [r["point"] for r in again] == [r["point"] for r in rows]
+    assert again == rows
+    for out_name, per in full["morris"].items():
+        for f, v in per.items():
+            assert s["morris"][out_name][f] == pytest.approx(v, rel=1e-9, abs=1e-12)
+    # a table of another study is refused, naming --resume; nothing is rewritten
+    other = [a if a != "plateau_slope,layout" else "plateau_slope,wall_friction" for a in argv]
+    before = (out / "study.csv").read_text()
+    assert main([*other, "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (out / "study.csv").read_text() == before
+    assert main([*argv[:3], str(tmp_path / "none"), *argv[4:], "--resume"]) == 2
+
+
+def test_pooled_morris_takes_complete_trajectories_of_several_seeds(monkeypatch, tmp_path):
+    import protocols.study as study
+    monkeypatch.setattr(study, "run_one", _linear_ramp)
+    pooled = []
+    for seed in (0, 1):
+        spec = StudySpec(design="morris", factors=("plateau_slope", "k"), trajectories=3,
+                         seed=seed, locked="none", resolution=4)
+        res = study.run_study(spec, workers=1)
+        study.write_csv(tmp_path / f"s{seed}.csv", res.rows)
+        rows = study.read_csv(tmp_path / f"s{seed}.csv")
+        if seed == 1:             # interrupted in its last trajectory
+            rows[f"morris-{3 * 3 - 1}"]["subsidence_peak"] = None
+        pooled.append((spec, rows))
+    assert [len(study.complete_trajectories(s, r)) for s, r in pooled] == [3, 2]
+    r, idx = study.pooled_morris(pooled)
+    # the stand-in's exact effects (1.0 and -0.5 mm over the ranges), to the table's digits
+    assert r == 5
+    assert idx["subsidence_peak"]["plateau_slope"]["mu_star"] == pytest.approx(1.0, rel=1e-5)
+    assert idx["subsidence_peak"]["k"]["mu"] == pytest.approx(-0.5, rel=1e-5)
+    other = StudySpec(design="morris", factors=("plateau_slope", "k"), trajectories=3,
+                      locked="none", resolution=4, ranges={"k": (0.9, 1.1)})
+    with pytest.raises(StudyError, match="same factors"):
+        study.pooled_morris([pooled[0], (other, pooled[1][1])])
+
+
+def test_a_ramp_the_solver_stops_keeps_its_figures_up_to_the_stop(monkeypatch):
+    # a stand-in driver whose run stops (as a failed particle squeezed out of the
+    # domain does) at 3/4 of the ramp, the cage sinking 1 mm per kN until then
+    import solver.sph.drivers as drivers
+    from protocols.study import RunTask, row_of, run_one, StudyPoint
+    from protocols.study_factors import resolve_values
+    from solver.sph.errors import SimulationError
+
+    def stops(max_force, *, ramp_time, **kw):
+        h = drivers.History()
+        for t in np.linspace(0.0, 0.75 * ramp_time, 151):
+            f = max_force * t / ramp_time
+            h.time_s.append(t)
+            h.depth_m.append(f * 1e-6)
+            h.force_n.append(f)
+            h.wrench.append(np.zeros(6))
+            h.pose.append(np.array([0.0, 0.0, -f * 1e-6, 0.0, 0.0, 0.0]))
+            h.kinetic_j.append(1e-3)
+            h.internal_j.append(1.0)
+        err = SimulationError(9000, 12, "position", "left the domain box", 8990)
+        err.history = h
+        raise err
+
+    monkeypatch.setattr(drivers, "cage_force_ramp", stops)
+    v = resolve_values({})
+    r = run_one(RunTask("oat-base", "free", "CF-Issa", 4, 4000.0, v, 100.0))
+    assert r["stopped"].startswith("at 3000 N applied: SPH step 9000")
+    m = r["metrics"]
+    assert m["subsidence_mm"]["3kN"] == pytest.approx(3.0, rel=1e-6)
+    assert m["subsidence_mm"]["4kN"] is None and r["sph_steps"] == 8990
+    assert m["max_ke_ratio"] == pytest.approx(1e-3)
+    assert "left the domain box" in row_of(StudyPoint("oat-base", "oat", "", "", v), r, None)["stopped"]
