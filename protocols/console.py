@@ -43,7 +43,8 @@ from rig.axes import AXES, ROTATIONAL, axis_index
 from rig.commands import RigCommands
 
 PROMPT = "vivo> "
-# wall seconds the prompt waits for a step to finish before it comes back (see _start)
+# wall seconds the prompt waits for a single step (`next`) to finish before it comes back
+# (see _start)
 _QUICK_STEP_WAIT_S = 2.0
 #: A loop whose gain margin is below this (or unstable) asks for confirmation.
 MIN_GAIN_MARGIN = 1.0
@@ -201,11 +202,13 @@ class Console:
         if self.tty:
             self._worker = threading.Thread(target=self._run_engine, args=(single,), daemon=True)
             self._worker.start()
-            # A step that ends at once (set-up, specimen, settings) prints its report before
-            # the next prompt starts: prompt_toolkit's patch_stdout writes straight onto the
-            # half-drawn prompt line while a new prompt is starting up, which a loaded machine
-            # made visible ("vivo> step 3/7"). A long step (the ramp) goes on in the background.
-            self._worker.join(timeout=_QUICK_STEP_WAIT_S)
+            # A single step that ends at once (set-up, specimen, settings) prints its report
+            # before the next prompt starts: prompt_toolkit's patch_stdout writes straight
+            # onto the half-drawn prompt line while a new prompt is starting up, which a
+            # loaded machine made visible ("vivo> step 3/7"). A long step (the ramp) and
+            # `run` go on in the background at once, so pause and status can reach them.
+            if single:
+                self._worker.join(timeout=_QUICK_STEP_WAIT_S)
         else:
             self._in_step = True
             try:
