@@ -10,7 +10,6 @@ names) and docs/bsj_friction_band_<specimen>.png.
 """
 from __future__ import annotations
 
-import csv
 import sys
 from pathlib import Path
 
@@ -20,6 +19,8 @@ from protocols.analysis import Collector
 from protocols.run_plots import curves_from_rows, on_force_grid, plt
 from protocols.sop import run_sop
 from solver.factory import DEFAULT
+
+from results_csv import write_rows
 
 FRICTIONS = (0.05, 0.08, 0.10, 0.15)
 GRID_N = np.arange(500.0, 4000.0 + 1.0, 500.0)
@@ -52,13 +53,9 @@ def main(specimen: str = DEFAULT) -> int:
                           "rotation_deg": round(float(r), 5)})
         print(f"{label}: 4 kN {ax[-1]:.3f} mm, {rot[-1]:.3f} deg", flush=True)
     out = ROOT / "benchmarks" / "results" / f"bsj_friction_band_{specimen}.csv"
-    with out.open("w", newline="") as fh:
-        fh.write(f"# made by: .venv/bin/python benchmarks/bsj_friction_band.py {specimen} "
-                 "(CF-Issa, SOP at speed-up 1, BSJ joint at the implant; cage pose, rotation "
-                 "positive into the 20 PCF foam)\n")
-        w = csv.DictWriter(fh, fieldnames=list(table[0]))
-        w.writeheader()
-        w.writerows(table)
+    write_rows(out, f".venv/bin/python benchmarks/bsj_friction_band.py {specimen} "
+               "(CF-Issa, SOP at speed-up 1, BSJ joint at the implant; cage pose, rotation "
+               "positive into the 20 PCF foam)", table)
     fig, axes = plt.subplots(1, 2, figsize=(9.2, 3.6), constrained_layout=True)
     colours = ["tab:blue"] + [plt.cm.Reds(x) for x in np.linspace(0.45, 0.95, len(FRICTIONS))]
     for (label, c), col in zip(lines, colours):

@@ -11,7 +11,6 @@ header); the specimen is the factory's default (the macro-element) unless named.
 """
 from __future__ import annotations
 
-import csv
 import sys
 from pathlib import Path
 
@@ -22,6 +21,8 @@ from rig.config import load_config
 from rig.fixtures import coupling
 from solver.errors import SpecimenError
 from solver.factory import DEFAULT, make
+
+from results_csv import write_rows
 
 FRICTIONS = (0.05, 0.08, 0.10, 0.15)
 POSITIONS = (("implant", None), ("given", 0.020), ("given", 0.050), ("pushrod", None),
@@ -84,13 +85,9 @@ def main(specimen: str = DEFAULT) -> int:
                          "stiff_subsidence_mm": d["subsidence_mm"],
                          "stiff_rotation_deg": d["rotation_deg"]})
             print(rows[-1], file=sys.stderr, flush=True)
-    with out.open("w", newline="") as fh:
-        fh.write(f"# made by: .venv/bin/python benchmarks/bsj_joint_sweep.py {specimen} (CF-Issa, "
-                 "BSJ SOP at speed-up 10; stiff_* = same load path, rig axes held exactly; "
-                 "mm, deg, N, N.m)\n")
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(out, f".venv/bin/python benchmarks/bsj_joint_sweep.py {specimen} (CF-Issa, "
+               "BSJ SOP at speed-up 10; stiff_* = same load path, rig axes held exactly; "
+               "mm, deg, N, N.m)", rows)
     print(out)
     return 0
 

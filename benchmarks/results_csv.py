@@ -1,0 +1,17 @@
+"""The benchmarks' result tables: one CSV per run of a script, its first line a comment
+saying which command made it and what the units are, then a header row and the rows
+(the keys of the first row name the columns)."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+
+def write_rows(path: Path, made_by: str, rows: list[dict]) -> Path:
+    """Write `rows` to `path` under a `# made by: <made_by>` line; returns the path."""
+    with Path(path).open("w", newline="") as fh:
+        fh.write(f"# made by: {made_by}\n")
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return Path(path)
