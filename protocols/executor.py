@@ -162,15 +162,24 @@ def _run_local(fn, tasks, workers: int, retries: int, done) -> None:
                             done(TaskOutcome(key, False, error="worker process died",
                                              attempts=attempts[key]))
                     remaining = set()
+        except KeyboardInterrupt:
+            # Ctrl-C / SIGTERM: a running task's result is lost either way, so its worker
+            # stops now instead of finishing a run that may take minutes (an SPH ramp)
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _worker_init() -> None:
     """Workers leave Ctrl-C to the parent (which stops the run and keeps the results),
-    so an interrupt prints no traceback from them."""
+    so an interrupt prints no traceback from them; SIGTERM ends a worker at once (a
+    forked worker would otherwise inherit the parent's SIGTERM-as-interrupt handler,
+    and the pool would take that interrupt for the task's own failure and go on)."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _run_dask(fn, tasks, address: str, retries: int, done, timeout_s: float) -> None:

@@ -11,3 +11,13 @@ def square_or_die(arg):
         Path(marker).touch()
         os._exit(1)
     return x * x
+
+
+def sleep_then_return(arg):
+    """arg = (seconds, pid_file): writes this worker's pid, sleeps, returns the seconds
+    (a long run, e.g. an SPH ramp, that an interrupt must not wait out)."""
+    import time
+    seconds, pid_file = arg
+    Path(pid_file).write_text(str(os.getpid()))
+    time.sleep(seconds)
+    return seconds

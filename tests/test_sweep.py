@@ -16,7 +16,7 @@ from protocols.executor import ExecutorError, run_tasks
 from protocols.sweep import SweepError, make_spec, parse_range, run_sweep
 
 sys.path.insert(0, str(Path(__file__).parent))
-from sweep_tasks import square_or_die  # noqa: E402
+from sweep_tasks import sleep_then_return, square_or_die  # noqa: E402
 
 #: Short full-SOP runs (the 4 kN ramp at 100x) on the linear specimen.
 FAST = dict(specimen="linear", speedup=100.0)
@@ -96,6 +96,38 @@ def test_a_dying_worker_is_retried_and_a_hopeless_task_reported(tmp_path):
     got = {o.key: o for o in run_tasks(square_or_die, tasks, workers=2, retries=1)}
     assert not got[2].ok and "died" in got[2].error
     assert all(got[i].ok and got[i].value == i * i for i in (0, 1, 3))
+
+
+def test_sigterm_stops_the_local_workers_instead_of_waiting_for_their_runs(tmp_path):
+    """SIGTERM (as cli_sweep and cli_study turn it into an interrupt) ends the running
+    workers: the 120 s tasks are not waited out, and no worker outlives the call."""
+    import os
+    import signal
+    import threading
+
+    def as_interrupt(signum, frame):
+        raise KeyboardInterrupt
+    old = signal.signal(signal.SIGTERM, as_interrupt)
+    pids = [tmp_path / f"p{i}" for i in range(2)]
+    tasks = [(i, (120.0, str(pids[i]))) for i in range(2)]
+
+    def term_when_started():
+        t0 = time.monotonic()
+        while not all(p.exists() for p in pids) and time.monotonic() - t0 < 60:
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGTERM)
+    threading.Thread(target=term_when_started, daemon=True).start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tasks(sleep_then_return, tasks, workers=2, retries=0)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert time.monotonic() - t0 < 100          # the tasks would have taken 120 s
+    for p in pids:
+        pid = int(p.read_text())
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)                     # the worker is gone (reaped by the pool)
 
 
 def test_cli_sweep_interrupt_resume_and_best_gains_in_run(tmp_path, capsys):
