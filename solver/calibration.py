@@ -107,7 +107,10 @@ def probe_residual(mpar: np.ndarray, probe: ProbeData) -> np.ndarray:
     """Normalised residual vector of one probe (see the module docstring)."""
     r = simulate(mpar, probe)
     if r.done < probe.force.size:
-        return np.full(3 * probe.force.size, 10.0)
+        # An element that collapses short of the probe's peak: a large residual of the
+        # same length as a full one (least squares differences the vectors).
+        n_parts = 1 if probe.name.startswith("u_") else 2 + (not probe.locked[0])
+        return np.full(n_parts * probe.force.size, 10.0)
     parts = [_scaled(r.subsidence_m, probe.subsidence, 1e-5)]
     if probe.name.startswith("u_"):
         return parts[0]      # a uniform cube holds no moment: only its backbone counts
