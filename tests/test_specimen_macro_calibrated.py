@@ -4,6 +4,7 @@ command's refusals."""
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,36 +55,16 @@ def test_shipped_calibration_reproduces_its_probes(family):
         assert r == pytest.approx(params.residual[key], abs=2e-5)
 
 
-def _peak_rows(family):
-    params, results = _probes(family)
-    cal = C.Calibration(family, 0, params.values, {}, {}, [], "")
-    return C.report(cal, results, forces_n=(4000.0 * 0.97,))["table"]
-
-
 @pytest.mark.parametrize("family", FAMILIES)
 def test_peak_subsidence_and_tilt_against_sph(family):
-    """At 4 kN: every probe's subsidence, and the all-free (FC) tilt, within the stated
-    shares of the SPH's; the x-y-held tilt is the next test."""
-    for row in _peak_rows(family):
+    params, results = _probes(family)
+    cal = C.Calibration(family, 0, params.values, {}, {}, [], "")
+    rep = C.report(cal, results, forces_n=(4000.0 * 0.97,))
+    for row in rep["table"]:
         tol = AT_PEAK_TOL[row["probe"]]
         assert row["macro_subsidence_mm"] == pytest.approx(row["sph_subsidence_mm"], rel=tol)
-        if row["probe"] == "sandwich_free":
+        if row["probe"] != "sandwich_locked":
             assert row["macro_tilt_deg"] == pytest.approx(row["sph_tilt_deg"], rel=tol)
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "known limit of the element's structure (issue 9, open): holding the cage's x-y can "
-    "only lower its tilt (rotation about a centre below the face then needs sliding), "
-    "while the SPH tilts more with x-y held than free (8 per edge 10.9 against 9.4 deg, "
-    "12 per edge 12.2 against 10.9): the 12-per-edge set gives 7.5 deg, 38 % low. The "
-    "halves' load shares do not yet follow the cage's lateral position; strict, so a "
-    "fix shows up here"))
-def test_held_out_xy_held_peak_tilt_against_sph():
-    rows = [r for r in _peak_rows("CF-Issa") if r["probe"] == "sandwich_xy_held"]
-    assert rows, "the x-y-held probe is cached at the shipped resolution"
-    for row in rows:
-        assert row["macro_tilt_deg"] == pytest.approx(row["sph_tilt_deg"],
-                                                      rel=AT_PEAK_TOL["sandwich_xy_held"])
 
 
 def _fc_at_4kn(values):
@@ -257,24 +238,61 @@ def test_run_takes_a_users_calibration_file_and_refuses_a_bad_one(tmp_path, caps
         assert metadata(f)["specimen"]["calibration"] == str(good)
 
 
-def test_shipped_issa_set_against_a_coarser_sph_run():
-    """Held out by resolution: the shipped CF-Issa set (fitted at 12 per edge) against
-    the all-free sandwich push at 8 per edge (512 particles, cached), which the fit did
-    not see: within the held-out tolerance overall, and the 4 kN subsidence within the
-    stated share (SPH 2.77 mm, element 2.77). The 8-per-edge SPH tilts less (9.6 deg
-    against 11.1 at 12): that gap is the SPH's own resolution error, so the tilt is
-    held to the looser held-out share only."""
-    r8 = P.load("CF-Issa", 8, "sandwich_free")
-    assert r8 is not None and r8.particles == 8 ** 3
+@pytest.mark.parametrize("probe, peak_tol", [("sandwich_free", AT_PEAK_TOL["sandwich_free"]),
+                                              ("sandwich_xy_held", HELD_OUT_TOL)])
+def test_shipped_issa_set_against_a_finer_sph_run(probe, peak_tol):
+    """Held out by resolution: the shipped CF-Issa set (fitted at 8 per edge) against
+    the sandwich pushes at 12 per edge (1728 particles, cached): within the held-out
+    tolerance overall, and at 4 kN within the stated shares of the finer SPH's
+    subsidence and tilt (all free: SPH 2.64 mm / 11.1 deg, element 3.10 / 11.0; x-y
+    held, held out at both resolutions: SPH 2.51 / 12.2 at 3.9 kN, element 2.95 / 9.2)."""
+    r12 = P.load("CF-Issa", 12, probe)
+    assert r12 is not None and r12.particles == 12 ** 3
     params = load_params("CF-Issa")
-    assert params.provenance["resolution_per_edge"] == 12
-    data = C.ProbeData.of(r8)
+    data = C.ProbeData.of(r12)
     assert C.rms(C.probe_residual(params.packed(), data)) < HELD_OUT_TOL
-    cal = C.Calibration("CF-Issa", 8, params.values, {}, {}, [], "")
-    peak = [r for r in C.report(cal, {"sandwich_free": r8})["table"] if r["force_kn"] == 4.0][0]
-    assert peak["macro_subsidence_mm"] == pytest.approx(peak["sph_subsidence_mm"],
-                                                        rel=AT_PEAK_TOL["sandwich_free"])
-    assert peak["macro_tilt_deg"] == pytest.approx(peak["sph_tilt_deg"], rel=HELD_OUT_TOL)
+    cal = C.Calibration("CF-Issa", 12, params.values, {}, {}, [], "")
+    peak = C.report(cal, {probe: r12}, forces_n=(0.97 * 4000.0,))["table"][0]
+    assert peak["macro_subsidence_mm"] == pytest.approx(peak["sph_subsidence_mm"], rel=peak_tol)
+    assert peak["macro_tilt_deg"] == pytest.approx(peak["sph_tilt_deg"], rel=peak_tol)
+
+
+#: The 12-per-edge CF-Issa fit, shipped as data (not the default: see the README).
+R12_FILE = (Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "calibration_r12"
+            / "macro_CF-Issa_r12.toml")
+
+
+def test_the_12_per_edge_issa_fit_reproduces_its_probes():
+    """The file `calibrate --from-sph --resolution 12 --cached-only` wrote: its fitted
+    probes within FIT_TOL and the held-out x-y-held push within HELD_OUT_TOL, the
+    residuals the file states."""
+    params = load_params("CF-Issa", R12_FILE)
+    assert params.provenance["resolution_per_edge"] == 12
+    for run in params.provenance["runs"]:
+        name = run["probe"]
+        data = C.ProbeData.of(P.load("CF-Issa", 12, name))
+        v = C._uniform(params.values, name.split("_")[1]) if name.startswith("u_") else params.values
+        r = C.rms(C.probe_residual(C.pack(v), data))
+        assert r < (FIT_TOL if run["fitted"] else HELD_OUT_TOL), name
+        key = name if run["fitted"] else f"held_out_{name}"
+        assert r == pytest.approx(params.residual[key], abs=2e-5)
+
+
+def test_a_collapsing_element_scores_the_full_residual_length():
+    """The fit differences residual vectors: an element that collapses short of a
+    probe's peak must give a vector as long as a full one, for every probe kind (it was
+    three quantities' length for a uniform probe, which has one, and broke the fit)."""
+    params, results = _probes("CF-Issa")
+    weak = dict(params.values, weak_q0_n=1.0, weak_q1_n=1.0, weak_kp_n_per_m=1.0,
+                strong_q0_n=1.0, strong_q1_n=1.0, strong_kp_n_per_m=1.0)
+    for name, res in results.items():
+        data = C.ProbeData.of(res)
+        v = C._uniform(params.values, name.split("_")[1]) if name.startswith("u_") else params.values
+        vw = C._uniform(weak, name.split("_")[1]) if name.startswith("u_") else weak
+        full = C.probe_residual(C.pack(v), data)
+        collapsed = C.probe_residual(C.pack(vw), data)
+        assert np.all(collapsed == 10.0), name
+        assert collapsed.shape == full.shape, name
 
 
 @pytest.mark.parametrize("family", FAMILIES)
