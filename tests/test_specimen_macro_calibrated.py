@@ -157,8 +157,9 @@ def test_calibrate_command_refits_the_shipped_schulze_set(tmp_path):
     """From the cached probes (no SPH run): the command writes a file whose parameters
     reproduce the shipped set's FC-like response at 4 kN within 2 %."""
     out = tmp_path / "reduced.toml"
-    r = _cli("calibrate", "--from-sph", "--material", "CF-Schulze", "--cached-only",
-             "--out", str(out), "--quiet")
+    res = load_params("CF-Schulze").provenance["resolution_per_edge"]
+    r = _cli("calibrate", "--from-sph", "--material", "CF-Schulze", "--resolution", str(res),
+             "--cached-only", "--out", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
     assert "sandwich_free" in r.stdout
     mine = load_params("CF-Schulze", out)
