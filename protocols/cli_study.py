@@ -1,8 +1,9 @@
 """`vivo-bench study sensitivity ...`: which foam and set-up inputs decide the cage's
-subsidence and tilt (protocols/study.py).
+subsidence and tilt (protocols/study.py), in the solver's cage ramp or the rig-driven
+FC or BSJ procedure (--procedure ramp|fc|bsj).
 
-    vivo-bench study sensitivity --out DIR [--resolution N] [--workers N | --scheduler
-        tcp://HOST:PORT] [--design oat|morris|both] [--factors a,b,...]
+    vivo-bench study sensitivity --out DIR [--procedure ramp|fc|bsj] [--resolution N]
+        [--workers N | --scheduler tcp://HOST:PORT] [--design oat|morris|both] [--factors a,b,...]
         [--set FACTOR=VALUE ...] [--range FACTOR=LO:HI ...] [--trajectories N] [--seed N] [--locked all|base|none]
         [--material CF-Issa|CF-Schulze] [--max-force-kn F] [--ramp-transits N]
         [--overwrite | --resume] [--json] [--quiet]
@@ -37,19 +38,25 @@ def register(sub) -> None:
 
     from solver.materials import FOAM_FAMILIES
 
-    from .study import DESIGNS, LOCKED_CHOICES, RAMP_TRANSITS_RANGE, RESOLUTION_RANGE
+    from .study import (DESIGNS, LOCKED_CHOICES, PROCEDURES, RAMP_TRANSITS_RANGE,
+                        RESOLUTION_RANGE, RIG_MIN_RESOLUTION)
     from .study_factors import FACTORS
     p = sub.add_parser("study", help="studies over the SPH specimen (sensitivity)")
     ss = p.add_subparsers(dest="study", required=True)
     s = ss.add_parser("sensitivity", help="one-at-a-time and Morris sensitivity of the SPH "
-                      "cage ramp's subsidence and tilt",
+                      "cage's subsidence and tilt in the solver's ramp or the rig's FC / BSJ",
                       epilog="factors: " + ", ".join(FACTORS) + "\n\n" + EXIT_CODES_HELP,
                       formatter_class=argparse.RawDescriptionHelpFormatter)
     lo, hi = RESOLUTION_RANGE
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (" +
                    ", ".join(OUTPUT_NAMES) + ")")
+    s.add_argument("--procedure", default="ramp",
+                   help="what each point runs: " + " | ".join(PROCEDURES) + " (default ramp: "
+                        "the solver's cage force ramp; fc / bsj: the rig-driven SOP of "
+                        "`run fc|bsj --specimen sph` to its peak hold)")
     s.add_argument("--resolution", type=int, default=8,
-                   help=f"particles per cube edge, {lo}-{hi} (default 8)")
+                   help=f"particles per cube edge, {lo}-{hi} (default 8; fc / bsj from "
+                        f"{RIG_MIN_RESOLUTION})")
     s.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default 1; not with --scheduler)")
     s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -83,10 +90,12 @@ def register(sub) -> None:
 
 def _spec(args):
     from .executor import check_placement
-    from .study import StudySpec
+    from .study import PROCEDURES, StudySpec, default_factors
     from .study_factors import FACTORS, StudyError
     workers = check_placement(args.scheduler, args.workers, 1)
-    factors = tuple(FACTORS) if args.factors is None else tuple(
+    if args.procedure not in PROCEDURES:
+        raise StudyError("--procedure", args.procedure, " | ".join(PROCEDURES))
+    factors = default_factors(args.procedure) if args.factors is None else tuple(
         f.strip() for f in args.factors.split(",") if f.strip())
     base = {}
     for item in args.set:
@@ -104,7 +113,8 @@ def _spec(args):
     spec = StudySpec(family=args.material, resolution=args.resolution,
                      max_force_n=args.max_force_kn * 1e3, design=args.design, factors=factors,
                      trajectories=args.trajectories, seed=args.seed, locked=args.locked,
-                     base=base, ranges=ranges, ramp_transits=args.ramp_transits)
+                     base=base, ranges=ranges, ramp_transits=args.ramp_transits,
+                     procedure=args.procedure)
     spec.check()
     return spec, workers
 
@@ -211,11 +221,13 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
                  "max_force_n": spec.max_force_n, "design": spec.design,
                  "factors": list(spec.factors), "trajectories": spec.trajectories,
                  "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base),
-                 "ramp_transits": spec.ramp_transits},
+                 "ramp_transits": spec.ramp_transits, "procedure": spec.procedure},
+        "procedure": _PROCEDURE_WORDS[spec.procedure],
         "factors": {n: {"unit": f.unit, "label": f.label, "kind": f.kind, "default": f.default,
                         "range": list(f.levels) if f.kind == "level" else [f.lo, f.hi]}
                     for n, f in ((n, spec.factor(n)) for n in FACTORS)},
         "not_varied": NOT_VARIED,
+        "locked_twin": _LOCKED_WORDS,
         "points": n_points, "points_finished": len(res.rows) if res.interrupted else n_points,
         "interrupted": res.interrupted, "runs": len(res.run_wall_s) + len(res.failed),
         "resumed_points": res.resumed,
@@ -234,8 +246,25 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
     }
 
 
+#: What each procedure's runs are, for study.json.
+_PROCEDURE_WORDS = {
+    "ramp": "the solver's SPH cage force ramp, every cage DOF free, held at its peak "
+            "(solver.sph.drivers.cage_force_ramp)",
+    "fc": "the rig-driven FC SOP on the SPH specimen (vivo-bench run fc --specimen sph): "
+          "cage welded to the platen, zero lateral forces and moments in force control; "
+          "pre-load, ramp and peak hold (SOP 13's return not run)",
+    "bsj": "the rig-driven BSJ SOP on the SPH specimen (vivo-bench run bsj --specimen sph): "
+           "cage on the ball-and-socket joint with its friction (joint_friction, default "
+           "the rig's 0.08); pre-load, ramp and peak hold (SOP 13's return not run)",
+}
+_LOCKED_WORDS = ("subsidence_locked_peak is the solver's ramp of the same foams with the "
+                 "cage's rotations and lateral translations held; free_locked_ratio is the "
+                 "procedure's subsidence at the peak over it")
+
+
 def _text(s: dict, res) -> str:
-    lines = [f"study sensitivity ({s['spec']['material']}, {s['spec']['resolution']} per edge, "
+    lines = [f"study sensitivity ({s['spec']['material']}, {s['spec']['procedure']}, "
+             f"{s['spec']['resolution']} per edge, "
              f"{s['spec']['design']}): {s['points']} points, {s['runs']} runs "
              f"({len(s['failed'])} failed) in {s['wall_s']:.0f} s"]
     b = s["baseline"]

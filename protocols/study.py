@@ -11,10 +11,17 @@ A study is a list of points (sets of factor values, protocols/study_factors.py):
   influence) and sigma (how much that depends on the others: interaction or
   non-linearity).
 
-Each point is the solver's cage force ramp (solver.sph.drivers.cage_force_ramp) with
-every cage degree of freedom free (held PEAK_HOLD at its peak), and, where `locked`
-asks for it, the same ramp with the
-cage's rotations and lateral translations held (the free/locked subsidence ratio).
+Each point is one run of the study's procedure (`procedure`, PROCEDURES):
+- ramp: the solver's cage force ramp (solver.sph.drivers.cage_force_ramp) with every
+  cage degree of freedom free (held PEAK_HOLD at its peak);
+- fc, bsj: the rig-driven SOP of `vivo-bench run fc|bsj --specimen sph` to its peak
+  hold (protocols/study_rig.py): the cage welded to the platen under zero-moment
+  force control (FC), or hung from the ball-and-socket joint with its friction (BSJ);
+and, where `locked` asks for it, the solver's ramp of the same foams with the cage's
+rotations and lateral translations held: the free/locked subsidence ratio is the
+procedure's subsidence at the peak over that locked one (for FC, what free rotation
+adds; for BSJ, how much the joint lets the cage sink beyond a rigid lock: 1 means
+the joint's friction holds the cage as a lock would).
 Runs go through protocols/executor.py (local worker processes or a dask cluster), as
 the gain sweeps do; each result is handed to `on_row` as it arrives, so an interrupted
 study keeps what finished.
@@ -27,13 +34,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .study_factors import FACTORS, StudyError, build_model, case_input, resolve_values
+from .study_factors import (FACTORS, PROCEDURE_ONLY, StudyError, build_model, case_input,
+                            resolve_values)
 from .study_metrics import RampMetrics, ramp_metrics
 
 #: Particles per cube edge the study accepts: below 4 the cage's 12 mm side spans
 #: fewer than 2 particles; above 32 one point takes hours on a small machine.
 RESOLUTION_RANGE = (4, 32)
 DESIGNS = ("oat", "morris", "both")
+#: What each point runs (module docstring): the solver's ramp, or the rig's SOP.
+PROCEDURES = ("ramp", "fc", "bsj")
+#: Particles per edge of the rig's SPH specimen (solver/sph/specimen.py
+#: RESOLUTION_RANGE starts at 6: the cage's 12 mm side spans 3 particles).
+RIG_MIN_RESOLUTION = 6
 #: Which points also run rotation-locked (the free/locked ratio): every point, the
 #: baseline only, or none.
 LOCKED_CHOICES = ("all", "base", "none")
@@ -58,25 +71,48 @@ PEAK_HOLD = 0.1
 LOAD_PATH = ((0.0, 0.0), (1.0, 1.0), (1.0 + PEAK_HOLD, 1.0))
 
 
+def default_factors(procedure: str = "ramp") -> tuple:
+    """Every factor that applies to `procedure` (the study's factors by default)."""
+    return tuple(n for n in FACTORS if procedure in PROCEDURE_ONLY.get(n, (procedure,)))
+
+
 @dataclass(frozen=True)
 class StudySpec:
     family: str = "CF-Issa"
     resolution: int = 8
     max_force_n: float = 4000.0
     design: str = "oat"
-    factors: tuple = tuple(FACTORS)
+    factors: tuple = default_factors()
     trajectories: int = 4
     seed: int = 0
     locked: str = "all"       # rotation-locked twin run: all | base | none
     ramp_transits: float | None = None   # the ramp's duration in P-wave transits (None: the driver's)
     base: dict = field(default_factory=dict)      # --set overrides of the baseline
     ranges: dict = field(default_factory=dict)    # --range overrides: name -> (lo, hi)
+    procedure: str = "ramp"   # ramp | fc | bsj (PROCEDURES)
 
     def check(self) -> "StudySpec":
+        if self.procedure not in PROCEDURES:
+            raise StudyError("--procedure", self.procedure, " | ".join(PROCEDURES))
+        rig = self.procedure != "ramp"
         lo, hi = RESOLUTION_RANGE
+        if rig:
+            lo = RIG_MIN_RESOLUTION
         r = self.resolution
         if isinstance(r, bool) or not isinstance(r, int) or not lo <= r <= hi:
-            raise StudyError("--resolution", r, f"an integer in [{lo}, {hi}] particles per edge")
+            raise StudyError("--resolution", r, f"an integer in [{lo}, {hi}] particles per edge"
+                             + (f" (the rig's SPH specimen with --procedure {self.procedure})"
+                                if rig else ""))
+        if rig and self.ramp_transits is not None:
+            raise StudyError("--ramp-transits", self.ramp_transits, "only with --procedure ramp "
+                             "(the SOP's ramp rate paces the rig-driven procedures)")
+        for name in (*self.factors, *self.base, *self.ranges):
+            only = PROCEDURE_ONLY.get(name)
+            if only and self.procedure not in only:
+                flag = "--factors" if name in self.factors else (
+                    "--set" if name in self.base else "--range")
+                raise StudyError(flag, name, f"a factor of --procedure {self.procedure} ("
+                                 f"{name} applies to --procedure {' | '.join(only)} only)")
         if self.design not in DESIGNS:
             raise StudyError("--design", self.design, " | ".join(DESIGNS))
         flo, fhi = MAX_FORCE_RANGE_N
@@ -238,12 +274,13 @@ class RunTask:
     """One cage force ramp of a study point (picklable: it travels to the workers)."""
 
     point: str
-    constraint: str           # free | locked
+    constraint: str           # free | locked (locked: always the solver's ramp)
     family: str
     resolution: int
     max_force_n: float
     values: dict
     ramp_transits: float | None = None
+    procedure: str = "ramp"   # the free run's procedure (PROCEDURES)
 
 
 def run_one(task: RunTask) -> dict:
@@ -251,7 +288,11 @@ def run_one(task: RunTask) -> dict:
     A ramp the solver stops (SimulationError, e.g. a failed particle squeezed out of
     the domain) keeps its figures up to the last good state, with `stopped` saying
     why and at what applied force; any other error is the task's failure (the
-    executor reports it)."""
+    executor reports it). A free run of fc or bsj runs the rig's SOP instead
+    (protocols/study_rig.py)."""
+    if task.procedure != "ramp" and task.constraint == "free":
+        from .study_rig import run_procedure
+        return run_procedure(task)
     from solver.materials.layout import S_FAILED
     from solver.sph.drivers import RAMP_TRANSITS, cage_force_ramp, effective_wave_speed
     from solver.sph.errors import SimulationError
@@ -295,15 +336,18 @@ def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
         both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
         for c in (("free", "locked") if both else ("free",)):
             out.append(((p.key, c), RunTask(p.key, c, spec.family, spec.resolution,
-                                            spec.max_force_n, p.values, spec.ramp_transits)))
+                                            spec.max_force_n, p.values, spec.ramp_transits,
+                                            spec.procedure)))
     return out
 
 
 # -------------------------------------------------------------------- the table
-def row_of(point: StudyPoint, free: dict | None, locked: dict | None) -> dict:
-    """One CSV row: the point's factor values and its figures (None where a run is
-    missing or failed)."""
-    row = {"point": point.key, "design": point.design, "factor": point.factor, "end": point.end}
+def row_of(point: StudyPoint, free: dict | None, locked: dict | None,
+           procedure: str = "ramp") -> dict:
+    """One CSV row: the procedure, the point's factor values and its figures (None
+    where a run is missing or failed)."""
+    row = {"point": point.key, "design": point.design, "factor": point.factor, "end": point.end,
+           "procedure": procedure}
     for n in FACTORS:
         row[n] = point.values[n]
     m = RampMetrics(**free["metrics"]) if free else None
@@ -337,7 +381,7 @@ FIGURE_COLUMNS = (
     ("icr_toward_strong", "mm"), ("icr_where", ""), ("subsidence_locked_peak", "mm"),
     ("free_locked_ratio", "-"), ("max_ke_ratio", "-"), ("failed_share", "-"), ("stopped", ""),
 )
-HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""))
+HEAD_COLUMNS = (("point", ""), ("design", ""), ("factor", ""), ("end", ""), ("procedure", ""))
 
 
 def factor_unit(name: str) -> str:
@@ -377,7 +421,8 @@ def write_csv(path, rows: list[dict]) -> None:
 
 
 #: Columns read back as text (the rest are numbers, yes / no, or empty).
-TEXT_COLUMNS = ("point", "design", "factor", "end", "icr_where", "layout", "stopped")
+TEXT_COLUMNS = ("point", "design", "factor", "end", "procedure", "icr_where", "layout",
+                "stopped")
 
 
 def read_csv(path) -> dict:
@@ -418,6 +463,11 @@ def finished_rows(spec: "StudySpec", table: dict, source: str = "study.csv") -> 
         row = table.get(p.key)
         if row is None:
             continue
+        # a table written before the procedure column was the solver's ramp
+        if (row.get("procedure") or "ramp") != spec.procedure:
+            raise StudyError("--resume", source, f"a table of this study (point {p.key} ran "
+                             f"--procedure {row.get('procedure') or 'ramp'} there, "
+                             f"{spec.procedure} here)")
         for n in FACTORS:
             if not _same_value(p.values[n], row.get(n)):
                 raise StudyError("--resume", source, f"a table of this study (point {p.key}: "
@@ -425,7 +475,8 @@ def finished_rows(spec: "StudySpec", table: dict, source: str = "study.csv") -> 
         both = spec.locked == "all" or (spec.locked == "base" and p.key == "oat-base")
         if row.get("subsidence_peak") is not None and (
                 not both or row.get("subsidence_locked_peak") is not None):
-            done[p.key] = {**row, **{n: p.values[n] for n in FACTORS}}
+            done[p.key] = {**row, **{n: p.values[n] for n in FACTORS},
+                           "procedure": spec.procedure}
     return done
 
 
@@ -477,7 +528,8 @@ def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
         if on_run is not None:
             on_run(len(got), len(tasks))
         if sum((key, c) in got for c in ("free", "locked")) == need[key]:
-            rows[key] = row_of(by_key[key], got.get((key, "free")), got.get((key, "locked")))
+            rows[key] = row_of(by_key[key], got.get((key, "free")), got.get((key, "locked")),
+                               spec.procedure)
             if on_row is not None:
                 on_row([rows[p.key] for p in points if p.key in rows])
 
@@ -486,7 +538,7 @@ def run_study(spec: StudySpec, workers: int = 1, scheduler: str | None = None,
         run_tasks(run_one, tasks, workers=workers, scheduler=scheduler, retries=0, on_done=done)
     except KeyboardInterrupt:
         interrupted = True
-    ordered = [rows.get(p.key) or row_of(p, None, None) for p in points]
+    ordered = [rows.get(p.key) or row_of(p, None, None, spec.procedure) for p in points]
     if interrupted:
         ordered = [rows[p.key] for p in points if p.key in rows]
     morris = {}
@@ -516,7 +568,8 @@ def spec_of_json(d: dict) -> StudySpec:
                      max_force_n=sp["max_force_n"], design=sp["design"],
                      factors=tuple(sp["factors"]), trajectories=sp["trajectories"],
                      seed=sp["seed"], locked=sp["locked"], base=dict(sp["set"]),
-                     ranges=ranges, ramp_transits=sp.get("ramp_transits"))
+                     ranges=ranges, ramp_transits=sp.get("ramp_transits"),
+                     procedure=sp.get("procedure", "ramp"))
 
 
 def complete_trajectories(spec: StudySpec, rows: dict) -> list[list[StudyPoint]]:

@@ -31,6 +31,10 @@ user may ask for):
   failure.py): the foam fails in tension or shear and keeps compression only; off by
   default.
 - cage edge radius 0-1 mm (sharp by default; machined cages have 0.2-1 mm).
+- BSJ joint friction mu_j 0.05-0.15 (the rig's 0.08 is an assumption for lubricated
+  steel on steel, rig/config.py; the band of benchmarks/results/bsj_friction_band_
+  macro.csv): only for the BSJ procedure (`--procedure bsj`); the solver's ramp and
+  FC have no joint (PROCEDURE_ONLY).
 - block edge 22.4 (tested) or 25.4 mm (the study's FE cube).
 - interface layout: across (the interface at x = 0 under the cage's 16 mm length: the
   study's), along (at y = 0 under its 12 mm width); uniform (the weak foam only, no
@@ -126,10 +130,16 @@ FACTORS = {f.name: f for f in (
            "absolute", None, 0.5, 1.5, (0.0, 100.0, True, False)),
     Factor("cage_edge_radius", "mm", "cage edge radius (mm)", "absolute", 0.0, 0.0, 1.0,
            (0.0, 4.9, False, False)),
+    Factor("joint_friction", "-", "BSJ joint friction mu_j (-)", "absolute", None, 0.05, 0.15,
+           (0.0, 1.0, False, False)),
     Factor("block_edge", "mm", "block edge (mm)", "level", 22.4, levels=(22.4, 25.4)),
     Factor("layout", "", "interface layout", "level", "across", levels=("across", "along"),
            choices=tuple(LAYOUTS)),
 )}
+
+#: Factors that apply to some procedures only (protocols/study.py PROCEDURES): the
+#: rest are the foam's and the cage's, the same in every procedure.
+PROCEDURE_ONLY = {"joint_friction": ("bsj",)}
 
 #: What the study cannot vary yet, and why (reported with every study).
 NOT_VARIED = {

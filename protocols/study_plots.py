@@ -40,8 +40,12 @@ def tornado(result: StudyResult, path: str) -> bool:
         ax.grid(axis="x", alpha=0.3)
         handles, labels = ax.get_legend_handles_labels()
     s = result.spec
-    fig.suptitle(f"One-at-a-time sensitivity of the SPH cage ramp ({s.family}, "
-                 f"{s.resolution} particles per edge, all cage DOF free)")
+    what = {"ramp": "the SPH cage ramp", "fc": "the rig-driven FC procedure on SPH",
+            "bsj": "the rig-driven BSJ procedure on SPH"}[s.procedure]
+    held = {"ramp": "all cage DOF free", "fc": "cage on the platen, zero moments",
+            "bsj": "cage on the ball joint"}[s.procedure]
+    fig.suptitle(f"One-at-a-time sensitivity of {what} ({s.family}, "
+                 f"{s.resolution} particles per edge, {held})")
     # one legend for both panels, below them (each panel's own was cut off at the
     # figure's right edge)
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9, frameon=False)

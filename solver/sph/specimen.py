@@ -111,6 +111,8 @@ class SphOptions:
                                          # radius of the cage, after a settled re-solve) the
                                          # answer is exactly zero: move the cage without SPH
                                          # time while it stays clear (`cage_clearance`)
+    cage_edge_radius_m: float = 0.0      # the cage's edges and corners rounded (0: sharp;
+                                         # machined cages 0.2-1 mm; the study's factor)
 
 
 def check_options(o: SphOptions) -> None:
@@ -136,6 +138,9 @@ def check_options(o: SphOptions) -> None:
             raise SpecimenError(f"sph.{name}", v, "a finite number > 0")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
         raise SpecimenError("sph.trust_m", o.trust_m, f"[{o.trust_min_m:g}, {o.trust_max_m:g}] m")
+    r_max = 0.49 * min(CAGE_SIZE_M)
+    if not (isinstance(o.cage_edge_radius_m, (int, float)) and 0.0 <= o.cage_edge_radius_m <= r_max):
+        raise SpecimenError("sph.cage_edge_radius_m", o.cage_edge_radius_m, f"[0, {r_max:g}] m")
 
 
 def memory_needed_bytes(resolution: int) -> int:
@@ -253,11 +258,17 @@ class SphFoam:
     name = "sph"
     kind = FOAM_PROXY
 
-    def __init__(self, family: str = "CF-Issa", options: SphOptions | None = None):
+    def __init__(self, family: str = "CF-Issa", options: SphOptions | None = None,
+                 pair=None, model_factory=None):
+        """pair: (weak, strong) materials in place of the family's, and
+        model_factory(options) -> Model: the foam block in place of foam_sandwich (its
+        own materials, layout and wall friction; options.friction is then the cage's
+        only). Both are for the sensitivity study's varied foams (protocols/study_rig.py)."""
         self.options = o = options or SphOptions()
         check_options(o)
         self.family = family
-        self.weak, self.strong = foam_pair(family)
+        self.weak, self.strong = pair if pair is not None else foam_pair(family)
+        self._model_factory = model_factory
         self.K0 = initial_tangent(self.weak, self.strong, o.edge_m)
         self.on_resolve = None            # callback(SphFoam, ResolveRecord) for progress
         self._build()
@@ -265,8 +276,8 @@ class SphFoam:
     # ------------------------------------------------------------ set-up
     def _build(self) -> None:
         o = self.options
-        model = foam_sandwich(o.resolution, self.family, o.edge_m, o.weak_side,
-                              friction=o.friction)
+        model = self._model_factory(o) if self._model_factory is not None else \
+            foam_sandwich(o.resolution, self.family, o.edge_m, o.weak_side, friction=o.friction)
         a, b, h = CAGE_SIZE_M
         mass = CAGE_DENSITY_KG_M3 * a * b * h
         self._from = np.zeros(6)          # SPH cage pose at the start of the current move
@@ -274,6 +285,7 @@ class SphFoam:
         self._t0 = 0.0
         self._t1 = 0.0
         self.body = cage((0.0, 0.0, 0.0), size=CAGE_SIZE_M, friction=o.friction,
+                         edge_radius=o.cage_edge_radius_m,
                          motion="prescribed", mass=mass, path=self._path)
         self.model = model
         self.sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[self.body],
@@ -545,8 +557,10 @@ class SphFoam:
 
 def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrides=None,
           resolution: int | None = None, edge_mm: float | None = None,
-          sph_options: SphOptions | None = None, **rest) -> Specimen:
-    """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4."""
+          sph_options: SphOptions | None = None, pair=None, model_factory=None,
+          **rest) -> Specimen:
+    """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4; pair and
+    model_factory as SphFoam takes them (the study's foams)."""
     for k, v in (("materials", materials), ("winkler_overrides", winkler_overrides), *rest.items()):
         if v is not None:
             raise SpecimenError(k, v, "not set: the sph specimen takes no such option")
@@ -558,7 +572,7 @@ def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrid
         kw["edge_m"] = float(edge_mm) * 1e-3
     if kw:
         o = SphOptions(**{**{k: getattr(o, k) for k in o.__dataclass_fields__}, **kw})
-    return Specimen(SphFoam(family, o), fixture)
+    return Specimen(SphFoam(family, o, pair, model_factory), fixture)
 
 
 register("sph", build)
