@@ -75,11 +75,64 @@ def test_single_point_fails_in_pure_shear_at_the_shear_strength_then_keeps_compr
     s, _ = step([e, e, e, 0, 0, 0])
     assert s[:3] == pytest.approx(np.full(3, 3.0 * k * e), rel=1e-12)
     assert np.all(s[3:] == 0.0)
-    s, _ = step([-e, 0.5 * e, 0.2 * e, d, -d, d])      # a deviatoric part is dropped
-    assert s[:3] == pytest.approx(np.full(3, 3.0 * k * e + k * (-e + 0.7 * e)), rel=1e-12)
-    assert np.all(s[3:] == 0.0)
+    # deviatoric increments under that pressure: friction-like, the elastic trial
+    # (old deviator + 2 G dev(deps)) returned radially to sqrt(J2) <= mu p (a
+    # cohesionless cone); the first stays inside it, the second (3x) reaches it
+    mu = mat.failure.residual_mu
+    assert mu == pytest.approx(mat.failure.sin_phi, rel=1e-12)
+    inc = np.array([-e, 0.5 * e, 0.2 * e, d, -d, d])
+    old = s.copy()
+    for scale, inside in ((1.0, True), (3.0, False)):
+        s, _ = step(scale * inc)
+        p = -(old[:3].mean() + k * np.sum(scale * inc[:3]))
+        dev = scale * inc
+        dev[:3] -= dev[:3].mean()
+        trial = old.copy()
+        trial[:3] -= old[:3].mean()
+        trial += 2.0 * g * dev
+        j2 = np.sqrt(0.5 * np.sum(trial[:3] ** 2) + np.sum(trial[3:] ** 2))
+        assert (j2 <= mu * p) == inside
+        f = min(1.0, mu * p / j2)
+        assert s[:3].mean() == pytest.approx(-p, rel=1e-12)
+        assert s[:3] - s[:3].mean() == pytest.approx(f * trial[:3], rel=1e-9, abs=1e-6)
+        assert s[3:] == pytest.approx(f * trial[3:], rel=1e-9)
+        old = s.copy()
     s, _ = step([-4 * e, -4 * e, -4 * e, 0, 0, 0])
     assert np.all(s == 0.0)               # net tension: nothing
+
+
+def test_failed_point_under_pressure_carries_shear_up_to_mu_p():
+    # closed form of the residual: a failed point at pressure p, then pure shear
+    # eps_xy: tau = 2 G eps_xy (elastic) up to mu p, then held there (it slides);
+    # reversing the shear unloads elastically; mu = 0 is compression only
+    for mu in (None, 0.3, 0.0):
+        base = preset("CF-Issa-20")
+        mat = replace(base, failure=replace(datasheet_failure(base), residual_friction=mu))
+        g, k, ft = mat.shear_modulus_pa, mat.bulk_modulus_pa, mat.failure.tensile_pa
+        step = _point(mat)
+        d = ft / (3.0 * k) / 50.0
+        for _ in range(60):                       # fail it in hydrostatic tension
+            s, failed = step([d, d, d, 0, 0, 0])
+            if failed:
+                break
+        assert failed and np.all(s == 0.0)
+        e = -2e-3                                  # then compress: p = -3 K e (elastic)
+        s, _ = step([e, e, e, 0, 0, 0])
+        p = -s[0]
+        assert p == pytest.approx(-3.0 * k * e, rel=1e-12)
+        m = mat.failure.residual_mu
+        dg = m * p / (2.0 * g) / 10.0 if m > 0 else 1e-5
+        taus = [step([0, 0, 0, dg, 0, 0])[0][3] for _ in range(25)]
+        if m == 0.0:
+            assert np.all(np.array(taus) == 0.0)
+            continue
+        assert taus[:9] == pytest.approx([2.0 * g * dg * (i + 1) for i in range(9)], rel=1e-9)
+        assert taus[12:] == pytest.approx([m * p] * 13, rel=1e-12)
+        s, _ = step([0, 0, 0, -dg, 0, 0])         # unload: back down by 2 G dg
+        assert s[3] == pytest.approx(m * p - 2.0 * g * dg, rel=1e-9)
+        assert s[:3] == pytest.approx(np.full(3, -p), rel=1e-12)   # no dilatancy
+    with pytest.raises(MaterialError, match="residual_friction"):
+        replace(datasheet_failure(preset("CF-Issa-20")), residual_friction=1.0)
 
 
 def test_single_point_crushes_in_compression_without_failing():

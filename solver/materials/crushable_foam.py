@@ -27,7 +27,8 @@ from .base import Material
 from .errors import MaterialError, require_range
 from .hardening import HardeningCurve
 from .failure import FoamFailure
-from .layout import CRUSHABLE_FOAM, KIND_NAMES, P_ALPHA, P_BETA, P_FS, P_FSIN, P_FT, P_TCUT
+from .layout import (CRUSHABLE_FOAM, KIND_NAMES, P_ALPHA, P_BETA, P_FMU, P_FS, P_FSIN, P_FT,
+                     P_TCUT)
 
 
 def associated_plastic_poisson(k: float) -> float:
@@ -91,6 +92,7 @@ class CrushableFoam(Material):
             row[P_FT] = self.failure.tensile_pa
             row[P_FS] = self.failure.shear_pa
             row[P_FSIN] = self.failure.sin_phi
+            row[P_FMU] = self.failure.residual_mu
         return row
 
     def describe(self) -> dict:

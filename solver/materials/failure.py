@@ -10,9 +10,19 @@ Criterion (principal stresses s1 >= s2 >= s3, tension positive), either of
   uniaxial compression at 2 tau_s / (1 - sin phi), only 2.2 and 1.15 times the 20 and
   30 PCF crush stresses, and without this gate the column under a cage failed at 3.3
   kN and the block collapsed (benchmarks/results/failure_cage_6_ungated).
-A failed particle keeps compressive pressure only: no tension, no deviatoric stress;
-its pressure follows the foam's own response to the volumetric strain
-(solver/sph/stress.py). Strengths come from the Sawbones datasheet's tensile and shear
+A failed particle carries no tension; its pressure p (compression positive) follows
+the foam's own response to the volumetric strain, and its deviatoric stress is
+friction-like (solver/sph/stress.py): an elastic trial (2 G times the deviatoric
+strain increments) returned radially onto sqrt(J2) <= mu p, a cohesionless
+Drucker-Prager cone. In pure shear under pressure p (sqrt(J2) = tau) that is tau <=
+mu p, the Mohr-Coulomb line with its cohesion lost. mu (`residual_friction`) is by
+default the foam's own line's sin(phi) (0.54 for 20 PCF, 0.27 for 30 PCF from the
+datasheet ratios): the cohesion-softening idealisation of a frictional solid, where
+failure removes the cohesion and keeps the friction. That is a stated assumption,
+not a measurement of crushed Sawbones debris (none was found); 0 gives the
+compression-only particle of the first version, which let the column under the cage
+flow out sideways (65 % of the particles failed at 4 kN,
+benchmarks/results/failure_cage_6). Strengths come from the Sawbones datasheet's tensile and shear
 strengths (solver/materials/literature.toml, [[strength]]), as ratios to its
 compressive strength, applied to each preset's own uniaxial yield and scaled by
 `scale` (the study's failure_strength factor).
@@ -35,9 +45,14 @@ class FoamFailure:
 
     tensile_pa: float
     shear_pa: float
+    residual_friction: float | None = None   # mu of the failed foam (-); None: sin(phi)
 
     def __post_init__(self):
         t, s = self.tensile_pa, self.shear_pa
+        mu = self.residual_friction
+        if mu is not None and not (isinstance(mu, (int, float)) and math.isfinite(mu)
+                                   and 0.0 <= mu < 1.0):
+            raise MaterialError("failure residual_friction", mu, "in [0, 1) (sqrt(J2) <= mu p)")
         if not (math.isfinite(t) and t > 0.0):
             raise MaterialError("failure tensile_pa", t, "> 0 Pa")
         # sin(phi) in [0, 1): the Mohr-Coulomb line through uniaxial tension at sigma_t
@@ -48,6 +63,11 @@ class FoamFailure:
     @property
     def sin_phi(self) -> float:
         return 2.0 * self.shear_pa / self.tensile_pa - 1.0
+
+    @property
+    def residual_mu(self) -> float:
+        """The failed foam's friction mu (-): sqrt(J2) <= mu p."""
+        return self.sin_phi if self.residual_friction is None else float(self.residual_friction)
 
     def uniaxial_compression_pa(self) -> float:
         """Where the shear line meets uniaxial compression (Pa, magnitude)."""

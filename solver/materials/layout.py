@@ -32,7 +32,8 @@ P_EFAIL = 10   # plastic kinematic: failure plastic strain (<= 0: none)
 P_FT = 11      # tensile strength: failure at a principal stress >= P_FT, Pa
 P_FS = 12      # shear strength in pure shear (Mohr-Coulomb c cos phi), Pa
 P_FSIN = 13    # Mohr-Coulomb sin(phi) (-), so that the line passes through P_FT in tension
-NPAR = 14
+P_FMU = 14     # failed foam's residual friction mu (-): sqrt(J2) <= mu p (0: no residual shear)
+NPAR = 15
 
 # Per-point state
 S_EBAR = 0     # equivalent plastic strain (by plastic work for the foam)

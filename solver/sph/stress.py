@@ -9,9 +9,11 @@ D dt (tensorial Voigt) in the rotated frame.
 Failure option (crushable foam with a `failure` criterion, solver/materials/failure.py;
 off where P_FT <= 0): after the update, a particle whose stress reaches the tension
 cut-off, or the Mohr-Coulomb shear line while a principal stress is tensile, is flagged failed (state S_FAILED = 1, for
-good); from then on it carries compressive pressure only, no tension and no
-deviatoric stress, its pressure following the foam's own response to the
-volumetric part of its strain increments (the shear part is dropped). A failed
+good); from then on it carries no tension, its pressure p following the foam's own
+response to the volumetric part of its strain increments, and a friction-like
+deviatoric stress: the old deviator plus 2 G times the deviatoric strain increment,
+scaled back onto sqrt(J2) <= mu p (P_FMU; a cohesionless Drucker-Prager cone,
+radial return; mu = 0: compression only). A failed
 particle that opens (tensile mean strain) carries nothing and starts from zero
 pressure when it closes again: the crack's opening is not remembered.
 Density follows the continuity equation exactly for a constant rate,
@@ -26,7 +28,8 @@ import numpy as np
 from numba import njit, prange
 
 from solver.materials.kernels import update_point
-from solver.materials.layout import P_FS, P_FSIN, P_FT, P_G, P_K, S_FAILED, ST_NOT_CONVERGED
+from solver.materials.layout import (P_FMU, P_FS, P_FSIN, P_FT, P_G, P_K, S_FAILED,
+                                     ST_NOT_CONVERGED)
 
 from .reduce import chunk_bounds
 
@@ -184,6 +187,34 @@ def compression_only(out):
         out[k + 3] = 0.0
 
 
+@njit(cache=True, inline="always")
+def residual_shear(par, sig, m, deps, ev, out):
+    """Add a failed particle's friction-like deviator to out (its pressure, from
+    compression_only): the old deviator of sig (mean m) plus 2 G (deps - ev I), with
+    sqrt(J2) returned radially to mu p (P_FMU, p = -out[0] >= 0). Tensorial Voigt
+    shear entries: s_xy = 2 G eps_xy, J2 = (s_xx^2 + s_yy^2 + s_zz^2) / 2 + s_xy^2 +
+    s_yz^2 + s_zx^2."""
+    p = -out[0]
+    lim = par[P_FMU] * p
+    if not lim > 0.0:
+        return
+    g2 = 2.0 * par[P_G]
+    d0 = sig[0] - m + g2 * (deps[0] - ev)
+    d1 = sig[1] - m + g2 * (deps[1] - ev)
+    d2 = sig[2] - m + g2 * (deps[2] - ev)
+    d3 = sig[3] + g2 * deps[3]
+    d4 = sig[4] + g2 * deps[4]
+    d5 = sig[5] + g2 * deps[5]
+    q = math.sqrt(0.5 * (d0 * d0 + d1 * d1 + d2 * d2) + d3 * d3 + d4 * d4 + d5 * d5)
+    f = 1.0 if q <= lim else lim / q
+    out[0] += f * d0
+    out[1] += f * d1
+    out[2] += f * d2
+    out[3] = f * d3
+    out[4] = f * d4
+    out[5] = f * d5
+
+
 @njit(cache=True)
 def update_with_failure(kind, par, ceps, csig, n, sig, deps, st, out, vsig, vdeps):
     """update_point with the failure option (module docstring): a material without a
@@ -201,11 +232,17 @@ def update_with_failure(kind, par, ceps, csig, n, sig, deps, st, out, vsig, vdep
             vdeps[k + 3] = 0.0
         status = update_point(kind, par, ceps, csig, n, vsig, vdeps, st, out)
         compression_only(out)
+        residual_shear(par, sig, m, deps, ev, out)
         return status
     status = update_point(kind, par, ceps, csig, n, sig, deps, st, out)
     if fails(par, out):
         st[S_FAILED] = 1.0
+        # the deviator it had when it failed, held to the residual cone at once
+        for k in range(6):
+            vsig[k] = out[k]
+            vdeps[k] = 0.0
         compression_only(out)
+        residual_shear(par, vsig, (vsig[0] + vsig[1] + vsig[2]) / 3.0, vdeps, 0.0, out)
     return status
 
 
