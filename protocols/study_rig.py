@@ -30,8 +30,13 @@ import numpy as np
 #: Where the study's figures end: the SOP plan's return step (SOP 13).
 RETURN_STEP = "return"
 END_AT_PEAK = "study: the figures end after the peak hold (SOP 13's return not run)"
-#: The rig's clock speed-up: the SPH dominates the wall time, so the rig never waits.
-SPEEDUP = 1000.0
+#: The waveform speed-up (rig/clock.py): 1, the SOP's own pace, as `run` defaults to.
+#: A faster waveform runs the ramp in less rig time while the servo loops keep their
+#: real dynamics, so FC's zero-moment loops trail the load: in the 4 kN FC SOP at 6
+#: per edge the tilt at 1 kN read 0.10 deg at 1000x against 0.46 deg at 10x
+#: (benchmarks/results/sph_fc_6.json). The wall time is the SPH's either way (its
+#: re-solves follow the cage's motion, not the ticks).
+SPEEDUP = 1.0
 
 
 def rig_curve(col) -> tuple[np.ndarray, np.ndarray]:
