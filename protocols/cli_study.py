@@ -80,6 +80,9 @@ def register(sub) -> None:
                    help=f"the ramp's duration in P-wave transits of the block, "
                         f"{RAMP_TRANSITS_RANGE[0]:g}-{RAMP_TRANSITS_RANGE[1]:g} (default: the "
                         f"SPH driver's pace, 300; faster is less quasi-static)")
+    s.add_argument("--speedup", type=float, default=None,
+                   help="--procedure fc | bsj: the rig's waveform speed-up, 1-10 (default 1, "
+                        "the SOP's pace, as run; the servo loops keep their real dynamics)")
     s.add_argument("--overwrite", action="store_true", help="replace the files in --out")
     s.add_argument("--resume", action="store_true",
                    help="continue the study in --out: keep its finished points, run the rest")
@@ -114,7 +117,7 @@ def _spec(args):
                      max_force_n=args.max_force_kn * 1e3, design=args.design, factors=factors,
                      trajectories=args.trajectories, seed=args.seed, locked=args.locked,
                      base=base, ranges=ranges, ramp_transits=args.ramp_transits,
-                     procedure=args.procedure)
+                     procedure=args.procedure, speedup=args.speedup)
     spec.check()
     return spec, workers
 
@@ -221,7 +224,8 @@ def _summary(spec, res, workers, args, n_points, wall, csv_path, fig, morris_csv
                  "max_force_n": spec.max_force_n, "design": spec.design,
                  "factors": list(spec.factors), "trajectories": spec.trajectories,
                  "seed": spec.seed, "locked": spec.locked, "set": dict(spec.base),
-                 "ramp_transits": spec.ramp_transits, "procedure": spec.procedure},
+                 "ramp_transits": spec.ramp_transits, "procedure": spec.procedure,
+                 "speedup": spec.speedup},
         "procedure": _PROCEDURE_WORDS[spec.procedure],
         "factors": {n: {"unit": f.unit, "label": f.label, "kind": f.kind, "default": f.default,
                         "range": list(f.levels) if f.kind == "level" else [f.lo, f.hi]}

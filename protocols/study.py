@@ -47,6 +47,9 @@ PROCEDURES = ("ramp", "fc", "bsj")
 #: Particles per edge of the rig's SPH specimen (solver/sph/specimen.py
 #: RESOLUTION_RANGE starts at 6: the cage's 12 mm side spans 3 particles).
 RIG_MIN_RESOLUTION = 6
+#: The rig-driven procedures' waveform speed-up a study accepts (protocols/study_rig.py):
+#: 1 is the SOP's pace; above 10 the zero-moment loops of FC trail the ramp.
+SPEEDUP_RANGE = (1.0, 10.0)
 #: Which points also run rotation-locked (the free/locked ratio): every point, the
 #: baseline only, or none.
 LOCKED_CHOICES = ("all", "base", "none")
@@ -90,6 +93,7 @@ class StudySpec:
     base: dict = field(default_factory=dict)      # --set overrides of the baseline
     ranges: dict = field(default_factory=dict)    # --range overrides: name -> (lo, hi)
     procedure: str = "ramp"   # ramp | fc | bsj (PROCEDURES)
+    speedup: float | None = None   # fc / bsj: the waveform speed-up (None: study_rig.SPEEDUP)
 
     def check(self) -> "StudySpec":
         if self.procedure not in PROCEDURES:
@@ -103,6 +107,15 @@ class StudySpec:
             raise StudyError("--resolution", r, f"an integer in [{lo}, {hi}] particles per edge"
                              + (f" (the rig's SPH specimen with --procedure {self.procedure})"
                                 if rig else ""))
+        if self.speedup is not None:
+            slo, shi = SPEEDUP_RANGE
+            if not rig:
+                raise StudyError("--speedup", self.speedup, "only with --procedure fc | bsj "
+                                 "(the solver's ramp is paced by --ramp-transits)")
+            if isinstance(self.speedup, bool) or not (
+                    math.isfinite(self.speedup) and slo <= self.speedup <= shi):
+                raise StudyError("--speedup", self.speedup, f"{slo:g} to {shi:g} (the rig's "
+                                 "waveform speed-up; the servo loops keep their real dynamics)")
         if rig and self.ramp_transits is not None:
             raise StudyError("--ramp-transits", self.ramp_transits, "only with --procedure ramp "
                              "(the SOP's ramp rate paces the rig-driven procedures)")
@@ -281,6 +294,7 @@ class RunTask:
     values: dict
     ramp_transits: float | None = None
     procedure: str = "ramp"   # the free run's procedure (PROCEDURES)
+    speedup: float | None = None   # fc / bsj waveform speed-up (None: study_rig.SPEEDUP)
 
 
 def run_one(task: RunTask) -> dict:
@@ -337,7 +351,7 @@ def tasks_of(spec: StudySpec) -> list[tuple[tuple, RunTask]]:
         for c in (("free", "locked") if both else ("free",)):
             out.append(((p.key, c), RunTask(p.key, c, spec.family, spec.resolution,
                                             spec.max_force_n, p.values, spec.ramp_transits,
-                                            spec.procedure)))
+                                            spec.procedure, spec.speedup)))
     return out
 
 
@@ -569,7 +583,7 @@ def spec_of_json(d: dict) -> StudySpec:
                      factors=tuple(sp["factors"]), trajectories=sp["trajectories"],
                      seed=sp["seed"], locked=sp["locked"], base=dict(sp["set"]),
                      ranges=ranges, ramp_transits=sp.get("ramp_transits"),
-                     procedure=sp.get("procedure", "ramp"))
+                     procedure=sp.get("procedure", "ramp"), speedup=sp.get("speedup"))
 
 
 def complete_trajectories(spec: StudySpec, rows: dict) -> list[list[StudyPoint]]:

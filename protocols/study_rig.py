@@ -34,8 +34,11 @@ END_AT_PEAK = "study: the figures end after the peak hold (SOP 13's return not r
 #: A faster waveform runs the ramp in less rig time while the servo loops keep their
 #: real dynamics, so FC's zero-moment loops trail the load: in the 4 kN FC SOP at 6
 #: per edge the tilt at 1 kN read 0.10 deg at 1000x against 0.46 deg at 10x
-#: (benchmarks/results/sph_fc_6.json). The wall time is the SPH's either way (its
-#: re-solves follow the cage's motion, not the ticks).
+#: (benchmarks/results/sph_fc_6.json), and 0.449 deg at 1x. The wall time is the
+#: SPH's either way (its re-solves follow the cage's motion, not the ticks). BSJ at
+#: 6 per edge and 1x stops at 2.1 kN (the joint's Newton finds no tilt balancing the
+#: moment on the proxy); at 10x, the pace of benchmarks/sph_study.py, it reaches 4 kN
+#: (study --speedup).
 SPEEDUP = 1.0
 
 
@@ -83,7 +86,8 @@ def run_procedure(task) -> dict:
         rig_options["joint_friction"] = float(jf)
     col = Collector()
     t0 = time.perf_counter()
-    s = run_sop(task.procedure, specimen="sph", material=task.family, speedup=SPEEDUP,
+    speedup = SPEEDUP if task.speedup is None else float(task.speedup)
+    s = run_sop(task.procedure, specimen="sph", material=task.family, speedup=speedup,
                 peak_n=task.max_force_n, subscribers=(col,), rig_options=rig_options,
                 engine_hook=hook, trackers=False)
     fz, pose = rig_curve(col)

@@ -98,7 +98,7 @@ def test_symmetric_block_never_tilts():
     assert m["tilt_steepens_at_n"] is None and not m["tilt_reverses"]
 
 
-def test_bad_input_is_refused_before_any_run(tmp_path):
+def test_bad_input_is_refused_before_any_run(tmp_path, capsys):
     from protocols.cli import main
     out = tmp_path / "o"
     for argv, flag in ((["--resolution", "3"], "--resolution"),
@@ -108,9 +108,22 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
                        (["--factors", "k", "--set", "layout=diagonal"], "--set"),
                        (["--design", "morris", "--factors", "k"], "--factors"),
                        (["--factors", "k", "--workers", "0"], "--workers"),
-                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits")):
+                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits"),
+                       # the rig-driven procedures: a factor, pace or size that does not
+                       # apply is refused under its flag
+                       (["--procedure", "pogo", "--factors", "k"], "--procedure"),
+                       (["--procedure", "fc", "--factors", "k,joint_friction"], "--factors"),
+                       (["--factors", "k", "--set", "joint_friction=0.1"], "--set"),
+                       (["--procedure", "bsj", "--factors", "k", "--resolution", "4"],
+                        "--resolution"),
+                       (["--procedure", "fc", "--factors", "k", "--ramp-transits", "100"],
+                        "--ramp-transits"),
+                       (["--factors", "k", "--speedup", "10"], "--speedup"),
+                       (["--procedure", "bsj", "--factors", "k", "--speedup", "100"],
+                        "--speedup")):
         assert main(["study", "sensitivity", "--out", str(out), *argv]) == 2
         assert not out.exists()
+        assert f"error: {flag} " in capsys.readouterr().err, argv
     out.mkdir()
     (out / "study.csv").write_text("kept\n")
     assert main(["study", "sensitivity", "--out", str(out), "--factors", "k"]) == 2
