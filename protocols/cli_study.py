@@ -279,8 +279,10 @@ def _text(s: dict, res) -> str:
                      f"{_f(b['tilt_steepens_at'])} N, centre of rotation {b['icr_where']}")
     for key, unit in (("oat_subsidence_peak", "mm"), ("oat_tilt_peak", "deg")):
         for e in s[key][:5]:
+            stop = {k: " (stopped)" if e.get(f"{k}_stopped") else "" for k in ("lo", "hi")}
             lines.append(f"  {key[4:]}: {e['factor']:>24s} {e['lo_label']} -> {e['hi_label']}: "
-                         f"{e['lo']:.3f} -> {e['hi']:.3f} {unit} (swing {e['swing']:+.3f})")
+                         f"{e['lo']:.3f}{stop['lo']} -> {e['hi']:.3f}{stop['hi']} {unit} "
+                         f"(swing {e['swing']:+.3f})")
     lines.append(f"table: {s['table']}" + (f", figure: {s['tornado']}" if s["tornado"] else ""))
     return "\n".join(lines)
 

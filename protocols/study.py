@@ -624,7 +624,9 @@ def pooled_morris(studies: list[tuple[StudySpec, dict]]) -> tuple[int, dict]:
 
 def oat_effects(result: StudyResult, output: str) -> list[dict]:
     """Per OAT factor: the output at its low and high end (or other level) and the
-    swing (hi - lo; for a level factor, other level - baseline), largest |swing| first."""
+    swing (hi - lo; for a level factor, other level - baseline), largest |swing| first;
+    lo_stopped / hi_stopped: that end's run stopped before its peak (its value is
+    where it stopped, not at the peak)."""
     base = result.baseline()
     if base is None or base.get(output) is None:
         return []
@@ -632,6 +634,9 @@ def oat_effects(result: StudyResult, output: str) -> list[dict]:
     for name in result.spec.factors:
         ends = {r["end"]: r.get(output) for r in result.rows
                 if r["design"] == "oat" and r["factor"] == name}
+        stops = {r["end"]: bool(r.get("stopped")) for r in result.rows
+                 if r["design"] == "oat" and r["factor"] == name}
+        base_stop = bool(base.get("stopped"))
         f = result.spec.factor(name)
         if f.kind == "level":
             lv = next(iter(ends), None)
@@ -646,6 +651,11 @@ def oat_effects(result: StudyResult, output: str) -> list[dict]:
             if lo_v is None or hi_v is None:
                 continue
             lo_lab, hi_lab = f"{f.lo:g}", f"{f.hi:g}"
+        if f.kind == "level":
+            lo_s, hi_s = base_stop, stops.get(lv, False)
+        else:
+            lo_s, hi_s = stops.get("lo", base_stop), stops.get("hi", base_stop)
         out.append({"factor": name, "label": f.label, "base": base[output], "lo": lo_v,
-                    "hi": hi_v, "lo_label": lo_lab, "hi_label": hi_lab, "swing": hi_v - lo_v})
+                    "hi": hi_v, "lo_label": lo_lab, "hi_label": hi_lab, "swing": hi_v - lo_v,
+                    "lo_stopped": lo_s, "hi_stopped": hi_s})
     return sorted(out, key=lambda e: -abs(e["swing"]))

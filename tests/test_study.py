@@ -387,3 +387,26 @@ def test_rig_procedure_study_from_the_cli_bsj_holds_what_fc_lets_tilt(tmp_path):
     assert m["tilt_end_deg"] > 0.1 and abs(b_tilt) < 0.1 * m["tilt_end_deg"]
     assert m["icr_toward_strong_mm"] > 0.0           # it turns about the strong side
     assert m["subsidence_end_mm"] == pytest.approx(b_sub, rel=0.1)
+
+
+def _ramp_stopping_k_hi(task):
+    """_linear_ramp, with the point k-hi stopped by the solver (module level: the
+    executor's workers take it by pickle)."""
+    r = _linear_ramp(task)
+    if task.point == "oat-k-hi":
+        r["stopped"] = "at 1711 N: aborted: specimen_failed"
+    return r
+
+
+def test_an_end_stopped_short_of_the_peak_is_flagged_and_hatched(monkeypatch, tmp_path):
+    # the tornado's value of a run stopped before its peak is where it stopped, not
+    # the peak's: oat_effects flags it, the figure hatches it, the text says so
+    import protocols.study as study
+    from protocols.study_plots import tornado
+    monkeypatch.setattr(study, "run_one", _ramp_stopping_k_hi)
+    res = study.run_study(StudySpec(factors=("plateau_slope", "k"), locked="none", resolution=4),
+                          workers=1)
+    eff = {e["factor"]: e for e in study.oat_effects(res, "subsidence_peak")}
+    assert eff["k"]["hi_stopped"] and not eff["k"]["lo_stopped"]
+    assert not eff["plateau_slope"]["lo_stopped"] and not eff["plateau_slope"]["hi_stopped"]
+    assert tornado(res, str(tmp_path / "t.png"))
