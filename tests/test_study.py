@@ -355,12 +355,10 @@ def test_a_ramp_the_solver_stops_keeps_its_figures_up_to_the_stop(monkeypatch):
     assert "left the domain box" in row_of(StudyPoint("oat-base", "oat", "", "", v), r, None)["stopped"]
 
 
-def test_rig_procedure_study_from_the_cli_bsj_holds_what_fc_lets_tilt(tmp_path):
-    # the BSJ procedure from the CLI (the rig-driven SOP on the SPH specimen, 6 per
-    # edge, to 0.5 kN: two points), then the same foams' FC run: in the elastic range
-    # what the fixture changes is the rotation, not the sinking
-    from protocols.study import RunTask, run_one
-    from protocols.study_factors import resolve_values
+def test_rig_procedure_study_from_the_cli_bsj(tmp_path):
+    # the BSJ procedure from the CLI: the rig-driven SOP on the SPH specimen, 6 per
+    # edge, to 0.5 kN, two points (FC against BSJ on the same SPH specimen is
+    # tests/test_sph_rig_study.py's)
     out = tmp_path / "bsj"
     p = subprocess.run([sys.executable, "-m", "protocols.cli", "study", "sensitivity",
                         "--out", str(out), "--procedure", "bsj", "--resolution", "6",
@@ -374,19 +372,16 @@ def test_rig_procedure_study_from_the_cli_bsj_holds_what_fc_lets_tilt(tmp_path):
     assert "procedure" in head and [r["procedure"] for r in rows] == ["bsj", "bsj"]
     base, stiff = rows
     assert base["stopped"] == "" and stiff["stopped"] == ""
+    assert _num(base, "subsidence_peak (mm)") > 0.0
     # elastic foam: subsidence ~ 1/E (1.3x stiffer: 0.77x), within the share of
     # the sinking that is not the foam's (contact, the pre-load reference)
     ratio = _num(stiff, "subsidence_peak (mm)") / _num(base, "subsidence_peak (mm)")
     assert 0.70 < ratio < 0.90
-    fc = run_one(RunTask("fc", "free", "CF-Issa", 6, 500.0, resolve_values({}), None, "fc"))
-    m = fc["metrics"]
-    assert fc["stopped"] is None and fc["particles"] == 6 ** 3
-    b_tilt, b_sub = _num(base, "tilt_peak (deg)"), _num(base, "subsidence_peak (mm)")
-    # FC: the cage tilts into the weak half about its strong-side edge; BSJ's joint
-    # friction holds it: at least 10x less tilt, the same sinking within 10 %
-    assert m["tilt_end_deg"] > 0.1 and abs(b_tilt) < 0.1 * m["tilt_end_deg"]
-    assert m["icr_toward_strong_mm"] > 0.0           # it turns about the strong side
-    assert m["subsidence_end_mm"] == pytest.approx(b_sub, rel=0.1)
+    # the joint's friction torque (mu_j F r, 0.08 x 12.7 mm of lever) holds the cage
+    # flat (FC tilts this specimen 0.45 deg by 1 kN)
+    for r in rows:
+        assert abs(_num(r, "tilt_peak (deg)")) < 0.05
+        assert r["icr_where"] == "none (no tilt)"
 
 
 def _ramp_stopping_k_hi(task):
