@@ -98,7 +98,7 @@ def test_symmetric_block_never_tilts():
     assert m["tilt_steepens_at_n"] is None and not m["tilt_reverses"]
 
 
-def test_bad_input_is_refused_before_any_run(tmp_path):
+def test_bad_input_is_refused_before_any_run(tmp_path, capsys):
     from protocols.cli import main
     out = tmp_path / "o"
     for argv, flag in ((["--resolution", "3"], "--resolution"),
@@ -108,9 +108,22 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
                        (["--factors", "k", "--set", "layout=diagonal"], "--set"),
                        (["--design", "morris", "--factors", "k"], "--factors"),
                        (["--factors", "k", "--workers", "0"], "--workers"),
-                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits")):
+                       (["--factors", "k", "--ramp-transits", "50"], "--ramp-transits"),
+                       # the rig-driven procedures: a factor, pace or size that does not
+                       # apply is refused under its flag
+                       (["--procedure", "pogo", "--factors", "k"], "--procedure"),
+                       (["--procedure", "fc", "--factors", "k,joint_friction"], "--factors"),
+                       (["--factors", "k", "--set", "joint_friction=0.1"], "--set"),
+                       (["--procedure", "bsj", "--factors", "k", "--resolution", "4"],
+                        "--resolution"),
+                       (["--procedure", "fc", "--factors", "k", "--ramp-transits", "100"],
+                        "--ramp-transits"),
+                       (["--factors", "k", "--speedup", "10"], "--speedup"),
+                       (["--procedure", "bsj", "--factors", "k", "--speedup", "100"],
+                        "--speedup")):
         assert main(["study", "sensitivity", "--out", str(out), *argv]) == 2
         assert not out.exists()
+        assert f"error: {flag} " in capsys.readouterr().err, argv
     out.mkdir()
     (out / "study.csv").write_text("kept\n")
     assert main(["study", "sensitivity", "--out", str(out), "--factors", "k"]) == 2
@@ -340,3 +353,55 @@ def test_a_ramp_the_solver_stops_keeps_its_figures_up_to_the_stop(monkeypatch):
     assert m["subsidence_mm"]["4kN"] is None and r["sph_steps"] == 8990
     assert m["max_ke_ratio"] == pytest.approx(1e-3)
     assert "left the domain box" in row_of(StudyPoint("oat-base", "oat", "", "", v), r, None)["stopped"]
+
+
+def test_rig_procedure_study_from_the_cli_bsj(tmp_path):
+    # the BSJ procedure from the CLI: the rig-driven SOP on the SPH specimen, 6 per
+    # edge, to 0.5 kN, two points (FC against BSJ on the same SPH specimen is
+    # tests/test_sph_rig_study.py's)
+    out = tmp_path / "bsj"
+    p = subprocess.run([sys.executable, "-m", "protocols.cli", "study", "sensitivity",
+                        "--out", str(out), "--procedure", "bsj", "--resolution", "6",
+                        "--factors", "youngs_modulus", "--range", "youngs_modulus=1.0:1.3",
+                        "--max-force-kn", "0.5", "--locked", "none", "--json", "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["spec"]["procedure"] == "bsj" and "ball-and-socket" in s["procedure"]
+    head, rows = _rows(out)
+    assert "procedure" in head and [r["procedure"] for r in rows] == ["bsj", "bsj"]
+    base, stiff = rows
+    assert base["stopped"] == "" and stiff["stopped"] == ""
+    assert _num(base, "subsidence_peak (mm)") > 0.0
+    # elastic foam: subsidence ~ 1/E (1.3x stiffer: 0.77x), within the share of
+    # the sinking that is not the foam's (contact, the pre-load reference)
+    ratio = _num(stiff, "subsidence_peak (mm)") / _num(base, "subsidence_peak (mm)")
+    assert 0.70 < ratio < 0.90
+    # the joint's friction torque (mu_j F r, 0.08 x 12.7 mm of lever) holds the cage
+    # flat (FC tilts this specimen 0.45 deg by 1 kN)
+    for r in rows:
+        assert abs(_num(r, "tilt_peak (deg)")) < 0.05
+        assert r["icr_where"] == "none (no tilt)"
+
+
+def _ramp_stopping_k_hi(task):
+    """_linear_ramp, with the point k-hi stopped by the solver (module level: the
+    executor's workers take it by pickle)."""
+    r = _linear_ramp(task)
+    if task.point == "oat-k-hi":
+        r["stopped"] = "at 1711 N: aborted: specimen_failed"
+    return r
+
+
+def test_an_end_stopped_short_of_the_peak_is_flagged_and_hatched(monkeypatch, tmp_path):
+    # the tornado's value of a run stopped before its peak is where it stopped, not
+    # the peak's: oat_effects flags it, the figure hatches it, the text says so
+    import protocols.study as study
+    from protocols.study_plots import tornado
+    monkeypatch.setattr(study, "run_one", _ramp_stopping_k_hi)
+    res = study.run_study(StudySpec(factors=("plateau_slope", "k"), locked="none", resolution=4),
+                          workers=1)
+    eff = {e["factor"]: e for e in study.oat_effects(res, "subsidence_peak")}
+    assert eff["k"]["hi_stopped"] and not eff["k"]["lo_stopped"]
+    assert not eff["plateau_slope"]["lo_stopped"] and not eff["plateau_slope"]["hi_stopped"]
+    assert tornado(res, str(tmp_path / "t.png"))
