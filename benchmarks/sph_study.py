@@ -64,6 +64,20 @@ def steepening(fz, rot):
     return float(grid[k + 1]), reverses
 
 
+def code_version() -> str:
+    """The commit the run was made with ('+' when the tree had uncommitted changes)."""
+    import subprocess
+    root = Path(__file__).parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+" if dirty else "")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("setup", choices=("fc", "bsj"))
@@ -136,6 +150,7 @@ def main(argv=None) -> int:
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
            "return_skipped": a.no_return,
+           "code": code_version(), "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
            "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
     name = f"sph_{a.setup}_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
     (Path(a.out) if a.out else OUT / name).write_text(json.dumps(res, indent=1, default=float))

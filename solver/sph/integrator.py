@@ -208,7 +208,7 @@ class Simulation:
     # -- the step ------------------------------------------------------------
     def update_stress(self, dt: float) -> None:
         """Velocity gradient, density, h and stress of every particle over dt (s)."""
-        with self._threads():
+        with self.threads():
             self._update_stress(dt)
 
     def _update_stress(self, dt: float) -> None:
@@ -260,13 +260,19 @@ class Simulation:
         self.energy_in_j += power * dt
 
     @contextmanager
-    def _threads(self):
+    def threads(self):
         """One thread for small particle counts (SERIAL_BELOW), else as set. Threads are
         only switched when needed: set_num_threads takes a process lock (~1 ms)."""
         if self.p.n >= SERIAL_BELOW:
             yield
             return
         prev = numba.get_num_threads()
+        if prev == 1:
+            # already serial (NUMBA_NUM_THREADS=1, or a caller holding this context
+            # across many steps, as the rig's re-solve does): two lock round trips a
+            # step saved
+            yield
+            return
         numba.set_num_threads(1)
         try:
             yield
@@ -275,7 +281,7 @@ class Simulation:
 
     def step(self) -> None:
         """Advance by one time step; raises SimulationError (state rolled back) on failure."""
-        with self._threads():
+        with self.threads():
             self._step()
 
     def _step(self) -> None:

@@ -87,8 +87,17 @@ class SphOptions:
                                          # same factor) up to this: fewer re-solves
                                          # where the jumps are small (elastic range)
     adapt: bool = True                   # size the region by the wrench jumps
-    jump_tolerance: float = 0.02         # of max(|Fz|, jump_floor_n)
+    jump_tolerance: float = 0.02         # of the load scale (`load_scale`)
     jump_floor_n: float = 50.0
+    scale_from_peak: bool = True         # the load scale of the jump, force-region and
+                                         # settle tolerances is the largest |Fz| the SPH
+                                         # has answered so far, not the current |Fz|: an
+                                         # error bound in the run's own full scale, as a
+                                         # load cell's accuracy is stated. On a rising
+                                         # load the two are the same; where the load
+                                         # falls (SOP 13's return) the current one
+                                         # shrank the region to its floor and re-solved
+                                         # every 10-40 um of spring-back
     speed_fraction: float = SPEED_FRACTION   # cage pace between resolves / P-wave speed
     damping_ratio: float = DAMPING_RATIO     # particle damping while the cage moves
     settle_damping_ratio: float = DAMPING_RATIO  # ... and while it is held (of critical,
@@ -104,6 +113,11 @@ class SphOptions:
                                          # of the pacing options (benchmarks/results/
                                          # sph_speed_6.json)
     settle_max_windows: int = 8
+    move_window: bool = True             # the mean wrench over the move's last window is
+                                         # the first one the hold's windows are compared
+                                         # with (a move shorter than a window: none), so
+                                         # a re-solve whose wrench does not change when
+                                         # the cage stops settles after one window
     settle_tolerance: float = 0.01       # window-to-window change, of max(|F|, jump_floor_n);
                                          # the next change is ~1/4 of it (geometric decay)
     ke_ratio_max: float = 0.05           # settled only below this kinetic/internal ratio
@@ -228,7 +242,8 @@ def cage_clearance(x, dx0, kind, par, pos, rot) -> float:
 @dataclass
 class ResolveRecord:
     """One re-solve: the cage pose (m, rad), the SPH wrench (N, N.m), the proxy's
-    wrench jump there (N, N.m), SPH steps, settle windows and the KE ratio."""
+    wrench jump there (N, N.m), SPH steps (of which `settle_steps` held the cage
+    still), settle windows and the KE ratio."""
 
     pose: np.ndarray
     wrench: np.ndarray
@@ -237,6 +252,7 @@ class ResolveRecord:
     windows: int
     ke_ratio: float
     wall_s: float
+    settle_steps: int = 0
 
 
 @dataclass
@@ -290,6 +306,8 @@ class SphFoam:
         self.wall_s = 0.0
         self._next_kn = 1
         self._state_calls = 0
+        self._settle_from = 0
+        self._peak_n = 0.0                # largest |Fz| (N) a re-solve has answered
         self._force_fraction = self.options.trust_force_fraction
         # out of contact: the last in-contact tangent and trust radii, kept for the
         # re-solve that meets the foam again (None while in contact)
@@ -361,7 +379,8 @@ class SphFoam:
             block[X_TRUST_T], block[X_TRUST_R] = trust_t, trust_r
             self._free = None
         try:
-            w, windows, ke = self._equilibrate(cage_pose)
+            with self.sim.threads():        # one thread switch per re-solve, not per step
+                w, windows, ke = self._equilibrate(cage_pose)
         except SimulationError as err:
             self.diagnosis = f"SPH solve failed at cage pose {np.round(cage_pose, 7).tolist()}: {err}"
             block[X_FAILED] = 1.0
@@ -384,8 +403,8 @@ class SphFoam:
         block[X_K:X_K + 36] = K.ravel()
         if o.adapt and not reentry:
             self._size_region(block, jump, w)
-        block[X_TRUST_F] = self._force_fraction * max(float(np.linalg.norm(w[:3])),
-                                                      o.jump_floor_n)
+        block[X_TRUST_F] = self._force_fraction * self.load_scale(float(np.linalg.norm(w[:3])))
+        self._peak_n = max(self._peak_n, abs(float(w[2])))
         rec = self._record(cage_pose, w, jump, self.sim.steps - steps0, windows, ke, t_wall)
         if abs(w[2]) > o.jump_floor_n:
             self.max_ke_ratio = max(self.max_ke_ratio, ke)
@@ -401,7 +420,8 @@ class SphFoam:
     def _record(self, pose, w, jump, steps, windows, ke, t_wall) -> ResolveRecord:
         wall = time.perf_counter() - t_wall
         self.wall_s += wall
-        rec = ResolveRecord(pose.copy(), w.copy(), jump, steps, windows, ke, wall)
+        rec = ResolveRecord(pose.copy(), w.copy(), jump, steps, windows, ke, wall,
+                            self.sim.steps - self._settle_from if steps else 0)
         self.records.append(rec)
         return rec
 
@@ -431,9 +451,15 @@ class SphFoam:
         block[X_TRUST_R] = 0.5 * clear / float(self.body.par[7])
         block[X_TRUST_F] = 0.0
 
+    def load_scale(self, force_n: float) -> float:
+        """The force (N) the re-solve tolerances are shares of: the larger of `force_n`
+        and jump_floor_n and, with scale_from_peak, the peak |Fz| answered so far."""
+        o = self.options
+        return max(force_n, o.jump_floor_n, self._peak_n if o.scale_from_peak else 0.0)
+
     def _size_region(self, block, jump, w) -> None:
         o = self.options
-        scale_f = max(abs(w[2]), o.jump_floor_n)
+        scale_f = self.load_scale(abs(w[2]))
         err = max(np.linalg.norm(jump[:3]) / scale_f,
                   np.linalg.norm(jump[3:]) / (scale_f * LEVER_M)) / o.jump_tolerance
         f = 0.5 if err > 1.0 else (1.5 if err < 0.25 else 1.0)
@@ -458,17 +484,28 @@ class SphFoam:
         self._from, self._to = cur, target.copy()
         self._t0 = sim.t
         self._t1 = sim.t + length / speed
-        while sim.t < self._t1:
-            sim.step()
         window = o.settle_window_transits * self.transit_s
-        prev = None
+        # the move's last window (when it lasts one) is the settle test's first: the
+        # hold may then end after one window, if the wrench did not change on stopping
+        tail_from = self._t1 - window if o.move_window and self._t1 - self._t0 >= window \
+            else math.inf
+        acc = np.zeros(6)
+        n = 0
+        while sim.t < self._t1:
+            tail = sim.t >= tail_from
+            sim.step()
+            if tail:
+                acc += self.body.wrench_about(self.body.position)
+                n += 1
+        self._settle_from = sim.steps
+        prev = acc / n if n else None
         w = np.zeros(6)
         ke = 0.0
         sim.damping_per_s = self.hold_damping_per_s
         try:
             for k in range(1, o.settle_max_windows + 1):
                 w, ke = self._window_mean(window)
-                tol = o.settle_tolerance * max(abs(w[2]), o.jump_floor_n)
+                tol = o.settle_tolerance * self.load_scale(abs(w[2]))
                 # out of contact there is no internal energy to compare the kinetic with
                 loaded = abs(w[2]) > o.jump_floor_n
                 settled = prev is not None and np.all(np.abs(w[:3] - prev[:3]) <= tol) and \
