@@ -10,7 +10,7 @@ and writes, beside them:
 - sph_convergence.csv: one row per run: set-up, particles per edge, tag, exit status,
   whether SOP 13's return was run (sph_study.py --no-return skips it), subsidence and rotation at 1-4 kN, the force where rotation steepens, whether it
   reverses, particles, SPH steps, re-solves, wall and SPH wall (s, as measured on the
-  shared machine).
+  shared machine), and the code that made it (`code`: a commit).
 """
 from __future__ import annotations
 
@@ -61,6 +61,9 @@ def table_rows(runs: list[dict]) -> list[dict]:
             row[k] = s.get(k)
         row["wall_s"] = round(d["wall_s"], 1)
         row["sph_wall_s"] = round(d["sph_wall_s"], 1)
+        # the commit that made the row ('+': uncommitted changes); files written before
+        # sph_study.py recorded it came from mains up to fc6c3a1 (the defaults then)
+        row["code"] = d.get("code", "main <= fc6c3a1")
         rows.append(row)
     return rows
 

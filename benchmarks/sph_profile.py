@@ -182,6 +182,37 @@ def ramp_run(a, profile: bool) -> dict:
     return res
 
 
+def step_cost(resolutions, steps: int, repeats: int = 3) -> list[dict]:
+    """ms per SPH step of the rig's specimen (sandwich, cage pressed 50 um into it at
+    the re-solve pace) at each resolution, on the threads numba has (medians of
+    `repeats` runs of `steps` steps after a warm-up), for the estimates at 32 and 64."""
+    import numba
+    from solver.sph.specimen import SphFoam
+    out = []
+    for r in resolutions:
+        t_build = time.perf_counter()
+        foam = SphFoam("CF-Issa", SphOptions(resolution=r))
+        build_s = time.perf_counter() - t_build
+        sim = foam.sim
+        foam._from = np.zeros(6)
+        foam._to = np.array([0.0, 0.0, -50e-6, 0.0, 0.0, 0.0])
+        foam._t0, foam._t1 = 0.0, 50e-6 / (foam.options.speed_fraction * foam.wave_speed)
+        walls = []
+        with sim.threads():
+            sim.run(10)
+            for _ in range(repeats):
+                t = time.perf_counter()
+                sim.run(steps)
+                walls.append(time.perf_counter() - t)
+        ms = 1e3 * float(np.median(walls)) / steps
+        out.append({"per_edge": r, "particles": int(sim.p.n), "ms_per_step": ms,
+                    "ms_per_step_all": [1e3 * w / steps for w in walls],
+                    "particle_steps_per_s": sim.p.n / (ms * 1e-3), "build_s": build_s,
+                    "threads": 1 if sim.p.n < 4096 else int(numba.get_num_threads()),
+                    "transit_steps": foam.transit_s / sim.dt})
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--resolution", type=int, default=8)
@@ -191,8 +222,22 @@ def main(argv=None) -> int:
     ap.add_argument("--no-ramp", action="store_true", help="skip the cage_force_ramp comparison")
     ap.add_argument("--no-plain", action="store_true", help="skip the runs without profiler")
     ap.add_argument("--tag", default="")
+    ap.add_argument("--step-cost", default=None, metavar="N,N,..",
+                    help="only the ms per SPH step at these resolutions (writes "
+                         "sph_step_cost[_TAG].json)")
+    ap.add_argument("--steps", type=int, default=20, help="steps per --step-cost repeat")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
+    if a.step_cost:
+        res = {"command": "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None
+                                                                   else argv),
+               "step_cost": step_cost([int(v) for v in a.step_cost.split(",")], a.steps),
+               "machine": {"load_average_before": load0, "load_average_after": os.getloadavg(),
+                           "note": "shared 2-core machine: as measured"}}
+        name = "sph_step_cost" + (f"_{a.tag}" if a.tag else "") + ".json"
+        (OUT / name).write_text(json.dumps(res, indent=1, default=float))
+        print(json.dumps(res, indent=1, default=float))
+        return 0
     res = {"command": "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None else argv),
            "numba_threads": int(__import__("numba").get_num_threads()),
            "rig_profiled": rig_run(a, True)}

@@ -111,9 +111,13 @@ class RigidBody:
 
     def wrench_about(self, point) -> np.ndarray:
         """Contact wrench (Fx, Fy, Fz N, Mx, My, Mz N m) about a world point (m)."""
-        f = self.contact[0:3]
-        m = self.contact[3:6] + np.cross(self.position - np.asarray(point, dtype=float), f)
-        return np.concatenate([f, m])
+        c = self.contact
+        a0, a1, a2 = (self.position - np.asarray(point, dtype=float)).tolist()
+        f0, f1, f2 = float(c[0]), float(c[1]), float(c[2])
+        # the cross product written out (np.cross costs ~10 us a call, and the rig's
+        # re-solve takes one per SPH step of its hold windows); the same arithmetic
+        return np.array([f0, f1, f2, c[3] + (a1 * f2 - a2 * f1), c[4] + (a2 * f0 - a0 * f2),
+                         c[5] + (a0 * f1 - a1 * f0)])
 
     def pose(self) -> np.ndarray:
         """(x, y, z m, rotation vector rx, ry, rz rad) of the body origin."""
