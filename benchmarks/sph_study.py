@@ -110,13 +110,19 @@ def main(argv=None) -> int:
         kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
     o = SphOptions(**kw)
     col = Collector()
-    seen = {}
+    seen = {"plan_step": None, "plan_steps": []}
 
     def hook(engine):
         seen["rig"] = engine.rig
         t0 = time.time()
 
+        def step_name(name, doc):
+            if name == "samples":
+                seen["plan_step"] = doc.get("step")
+        engine.subscribe(step_name)
+
         def cb(foam, rec):
+            seen["plan_steps"].append(seen["plan_step"])
             if len(foam.records) % 10 == 0:
                 print(f"{a.setup} {a.resolution}: resolve {len(foam.records)} step {foam.sph_steps} "
                       f"Fz {rec.wrench[2]:.0f} N wall {time.time() - t0:.0f} s", file=sys.stderr,
@@ -144,6 +150,8 @@ def main(argv=None) -> int:
            "rotation_reverses": rev, "wall_s": wall, "sph_wall_s": foam.wall_s,
            "resolve_steps": [r.steps for r in foam.records],
            "resolve_windows": [r.windows for r in foam.records],
+           "resolve_settle_steps": [r.settle_steps for r in foam.records],
+           "resolve_plan_step": seen["plan_steps"],
            "jump_n": [float(abs(r.jump[2])) for r in foam.records],
            "resolve_fz_n": [float(r.wrench[2]) for r in foam.records],
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],

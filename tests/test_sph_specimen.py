@@ -115,10 +115,10 @@ def test_secant_update_is_symmetric_positive_and_meets_the_secant_condition():
 
 
 @pytest.mark.parametrize("pacing", [{"kinetic_damping": True}, {"settle_damping_ratio": 1.0},
-                                    {"settle_window_transits": 1.0}])
+                                    {"settle_window_transits": 1.0}, {"move_window": False}])
 def test_hold_pacing_changes_how_fast_the_sph_settles_not_where(pacing):
-    """Kinetic damping, critical hold damping or whole-transit windows against the
-    defaults: the axial force after pushes to 60 and 120 um agrees within 4 % (the
+    """Kinetic damping, critical hold damping, whole-transit windows or a settle test
+    that does not start from the move's last window, against the defaults: the axial force after pushes to 60 and 120 um agrees within 4 % (the
     settle test's 1 % window-to-window change plus this coarse model's ~1 % contact
     noise, on both sides; measured here: at most 2.8 %)."""
     def forces(**kw):
@@ -151,3 +151,20 @@ def test_a_cage_clear_of_the_foam_is_answered_without_sph_time():
     assert foam.sph_steps > steps and foam.records[-1].steps > 0
     assert w_back[2] == pytest.approx(w_in[2], rel=0.03)
     assert np.abs(sp.foam_block()[X_K:X_K + 36]).max() > 0.0    # the in-contact tangent back
+
+
+def test_spring_back_is_the_same_with_tolerances_on_the_peak_load():
+    """Pressed 150 um in, then lifted to 100 and 50 um (elastic spring-back: the force
+    falls): the settle tolerance on the peak load (the default) and on the current
+    load give the same unloading forces within 2.5 % of the peak: each answer may
+    stop within 1 % of the peak of settled (the peak-scaled test's bound), plus
+    this coarse model's ~0.5 % contact noise."""
+    def forces(**kw):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"),
+                  sph_options=SphOptions(resolution=6, **kw))
+        return np.array([sp.respond(np.array([0, 0, -d, 0, 0, 0.0]))[2]
+                         for d in (1.5e-4, 1.0e-4, 5e-5)])
+    peak, cur = forces(), forces(scale_from_peak=False)
+    assert peak[0] == pytest.approx(cur[0], rel=1e-12)       # rising: the same test
+    assert peak[1] < peak[0] and peak[2] < peak[1]            # it does unload
+    assert np.abs(peak - cur).max() <= 0.025 * peak[0]

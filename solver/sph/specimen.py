@@ -89,15 +89,18 @@ class SphOptions:
     adapt: bool = True                   # size the region by the wrench jumps
     jump_tolerance: float = 0.02         # of the load scale (`load_scale`)
     jump_floor_n: float = 50.0
-    scale_from_peak: bool = True         # the load scale of the jump, force-region and
-                                         # settle tolerances is the largest |Fz| the SPH
-                                         # has answered so far, not the current |Fz|: an
-                                         # error bound in the run's own full scale, as a
-                                         # load cell's accuracy is stated. On a rising
-                                         # load the two are the same; where the load
-                                         # falls (SOP 13's return) the current one
-                                         # shrank the region to its floor and re-solved
-                                         # every 10-40 um of spring-back
+    scale_from_peak: bool = True         # once the load has fallen below unload_share of
+    unload_share: float = 0.4            # the largest |Fz| the SPH has answered, the jump,
+                                         # force-region and settle tolerances are shares
+                                         # of that peak, not of the current load: an error
+                                         # bound in the run's own full scale, as a load
+                                         # cell's accuracy is stated. SOP 13's spring-back
+                                         # re-solved every 10-40 um on the falling current
+                                         # load. Above the share (every ramp: its re-solves
+                                         # dip to 0.56-0.74 of the running peak under force
+                                         # control, the tilt snap and the BSJ collapse) the
+                                         # tolerances stay on the current load: the peak
+                                         # there moved FC 6/edge's 4 kN figures by 4 %
     speed_fraction: float = SPEED_FRACTION   # cage pace between resolves / P-wave speed
     damping_ratio: float = DAMPING_RATIO     # particle damping while the cage moves
     settle_damping_ratio: float = DAMPING_RATIO  # ... and while it is held (of critical,
@@ -113,11 +116,14 @@ class SphOptions:
                                          # of the pacing options (benchmarks/results/
                                          # sph_speed_6.json)
     settle_max_windows: int = 8
-    move_window: bool = True             # the mean wrench over the move's last window is
+    move_window: bool = False            # the mean wrench over the move's last window is
                                          # the first one the hold's windows are compared
                                          # with (a move shorter than a window: none), so
                                          # a re-solve whose wrench does not change when
-                                         # the cage stops settles after one window
+                                         # the cage stops settles after one window. Off:
+                                         # FC 6/edge whole SOP 2 % fewer steps, the same
+                                         # 1-4 kN figures (benchmarks/results/sph_speed_ab/):
+                                         # the crushing foam's hold rarely matches its move
     settle_tolerance: float = 0.01       # window-to-window change, of max(|F|, jump_floor_n);
                                          # the next change is ~1/4 of it (geometric decay)
     ke_ratio_max: float = 0.05           # settled only below this kinetic/internal ratio
@@ -148,6 +154,8 @@ def check_options(o: SphOptions) -> None:
                     ("speed_fraction", o.speed_fraction), ("jump_tolerance", o.jump_tolerance)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise SpecimenError(f"sph.{name}", v, "a finite number > 0")
+    if not (isinstance(o.unload_share, (int, float)) and 0.0 < o.unload_share <= 1.0):
+        raise SpecimenError("sph.unload_share", o.unload_share, "(0, 1] of the peak load")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
         raise SpecimenError("sph.trust_m", o.trust_m, f"[{o.trust_min_m:g}, {o.trust_max_m:g}] m")
 
@@ -453,9 +461,13 @@ class SphFoam:
 
     def load_scale(self, force_n: float) -> float:
         """The force (N) the re-solve tolerances are shares of: the larger of `force_n`
-        and jump_floor_n and, with scale_from_peak, the peak |Fz| answered so far."""
+        and jump_floor_n and, with scale_from_peak once the load is below
+        unload_share of the peak |Fz| answered so far (unloading), that peak."""
         o = self.options
-        return max(force_n, o.jump_floor_n, self._peak_n if o.scale_from_peak else 0.0)
+        s = max(force_n, o.jump_floor_n)
+        if o.scale_from_peak and force_n < o.unload_share * self._peak_n:
+            s = max(s, self._peak_n)
+        return s
 
     def _size_region(self, block, jump, w) -> None:
         o = self.options
