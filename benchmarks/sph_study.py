@@ -109,6 +109,7 @@ def main(argv=None) -> int:
         typ = type(getattr(SphOptions(), k))
         kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
     o = SphOptions(**kw)
+    code = code_version()       # at the start: the code this process runs
     col = Collector()
     seen = {"plan_step": None, "plan_steps": []}
 
@@ -158,7 +159,7 @@ def main(argv=None) -> int:
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
            "return_skipped": a.no_return,
-           "code": code_version(), "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
+           "code": code, "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
            "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
     name = f"sph_{a.setup}_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
     (Path(a.out) if a.out else OUT / name).write_text(json.dumps(res, indent=1, default=float))
