@@ -64,6 +64,20 @@ def steepening(fz, rot):
     return float(grid[k + 1]), reverses
 
 
+def code_version() -> str:
+    """The commit the run was made with ('+' when the tree had uncommitted changes)."""
+    import subprocess
+    root = Path(__file__).parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+" if dirty else "")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("setup", choices=("fc", "bsj"))
@@ -95,14 +109,21 @@ def main(argv=None) -> int:
         typ = type(getattr(SphOptions(), k))
         kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
     o = SphOptions(**kw)
+    code = code_version()       # at the start: the code this process runs
     col = Collector()
-    seen = {}
+    seen = {"plan_step": None, "plan_steps": []}
 
     def hook(engine):
         seen["rig"] = engine.rig
         t0 = time.time()
 
+        def step_name(name, doc):
+            if name == "samples":
+                seen["plan_step"] = doc.get("step")
+        engine.subscribe(step_name)
+
         def cb(foam, rec):
+            seen["plan_steps"].append(seen["plan_step"])
             if len(foam.records) % 10 == 0:
                 print(f"{a.setup} {a.resolution}: resolve {len(foam.records)} step {foam.sph_steps} "
                       f"Fz {rec.wrench[2]:.0f} N wall {time.time() - t0:.0f} s", file=sys.stderr,
@@ -130,12 +151,15 @@ def main(argv=None) -> int:
            "rotation_reverses": rev, "wall_s": wall, "sph_wall_s": foam.wall_s,
            "resolve_steps": [r.steps for r in foam.records],
            "resolve_windows": [r.windows for r in foam.records],
+           "resolve_settle_steps": [r.settle_steps for r in foam.records],
+           "resolve_plan_step": seen["plan_steps"],
            "jump_n": [float(abs(r.jump[2])) for r in foam.records],
            "resolve_fz_n": [float(r.wrench[2]) for r in foam.records],
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
            "return_skipped": a.no_return,
+           "code": code, "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
            "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
     name = f"sph_{a.setup}_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
     (Path(a.out) if a.out else OUT / name).write_text(json.dumps(res, indent=1, default=float))
