@@ -24,7 +24,7 @@ PID_I, PID_D, PID_Y, PID_V = 0, 1, 2, 3
 NPID = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_step(g, st, r, y, dt):
     """One controller update; returns the limited output v and updates `st`."""
     e = r - y

@@ -22,7 +22,7 @@ from rig.layout import (LC_NOISE, LC_OFFSET, LC_ZERO, LCG_AT_ZERO, LCG_COMP, LCG
 GRAVITY_M_S2 = 9.80665
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gravity_wrench(lcg, pose, out):
     """Weight of the fixture in the cell frame at `pose` (small rotations)."""
     mg = lcg[LCG_MASS] * GRAVITY_M_S2
@@ -38,7 +38,7 @@ def gravity_wrench(lcg, pose, out):
     out[5] = rx * fy - ry * fx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def read_sample(lcp, lcx, lcg, w_spec, pose, z, k, gw, out):
     """Load-cell reading into `out` (6) with the noise draws of row k of `z` (rows of six
     standard normals, one per channel; an empty `z` means noise-free); `gw` is scratch

@@ -16,7 +16,7 @@ from numba import njit
 from rig.layout import AX_AMAX, AX_ENC, AX_U, AX_V, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX  # noqa: F401
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def servo_step(ax, a, dt):
     """Advance axis `a` of the axis array by one tick dt (s)."""
     wn = ax[a, AX_WN]
@@ -30,7 +30,7 @@ def servo_step(ax, a, dt):
     ax[a, AX_X] += v * dt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def encoder(ax, a):
     """Encoder reading (m or rad) of axis `a`: position quantised to the resolution."""
     res = ax[a, AX_ENC]

@@ -37,7 +37,7 @@ from solver.codes import S_CAGE, STATUS_FAILED, STATUS_RESOLVE
 from solver.dispatch import respond
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _waveform(wt, wv, wn, wi, a, tau):
     """Value of axis a's table at waveform time tau; wi[a] caches the segment index."""
     n = wn[a]
@@ -53,7 +53,7 @@ def _waveform(wt, wv, wn, wi, a, tau):
     return wv[a, j] + f * (wv[a, j + 1] - wv[a, j])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _oscillating(ax, a, e, win_end, ratio, count, sustained):
     """Oscillation detector of a force-controlled axis. A window oscillates when the
     error crosses zero (with a band of a quarter of the threshold AX_OSC) and its peak
@@ -130,13 +130,13 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
             servo_step(ax, a, dt)
             pose[a] = ax[a, AX_X]
         status = respond(kind, spar, sstate, pose, wspec)
-        row = rec[i]
-        row[REC_TIME] = seg[SEG_T0] + (i + 1) * dt
+        # rec[i, col], not a row view: a view costs two atomic reference counts a tick
+        rec[i, REC_TIME] = seg[SEG_T0] + (i + 1) * dt
         for a in range(6):
-            row[REC_LOAD + a] = load[a]
-            row[REC_POSE + a] = rel[a]
-            row[REC_SETPOINT + a] = r[a]
-            row[REC_CAGE + a] = sstate[S_CAGE + a]
+            rec[i, REC_LOAD + a] = load[a]
+            rec[i, REC_POSE + a] = rel[a]
+            rec[i, REC_SETPOINT + a] = r[a]
+            rec[i, REC_CAGE + a] = sstate[S_CAGE + a]
             fb[FB_LOAD + a] = load[a]
             fb[FB_POSE + a] = rel[a]
             fb[FB_ERROR + a] = err[a]

@@ -14,7 +14,7 @@ from solver.codes import FIXTURE_JOINT, P_FIXTURE, S_CAGE
 from solver.foams import foam_wrench
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def respond(kind, par, state, pose, wrench):
     """Wrench on the rig (N, N.m) at the attachment point for rig `pose` (m, rad);
     commits the step into `state` (its committed cage pose at S_CAGE). Returns a

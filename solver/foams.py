@@ -15,7 +15,7 @@ from solver.proxy import foam_proxy
 from solver.winkler import foam_winkler
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def foam_wrench(kind, par, state, cp, commit, w):
     """Wrench (N, N.m) of foam `kind` on the cage at its bottom-face centre for cage
     pose cp (m, rad); commits the foam's path-dependent state when `commit`."""

@@ -48,8 +48,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPAR, NPATCH,
-                                 NSTATE,
+from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPATCH,
                                  P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
                                  P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
                                  S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_A, W_ACT, W_CX, W_CY,
@@ -66,76 +65,87 @@ _CORRECT = 1e-6
 
 
 @njit(cache=True)
-def backbone(mpar, m, kappa):
+def backbone(mpar, m, kappa, po=0):
     """(Q N, dQ/dkappa N/m) of foam m's backbone at plastic settlement kappa (m), whole
-    footprint, mixed with the other foam's by chi."""
+    footprint, mixed with the other foam's by chi (parameters from mpar[po])."""
     q = 0.0
     dq = 0.0
-    chi = mpar[P_MIX]
+    chi = mpar[po + P_MIX]
     for f in range(2):
         b = FOAM0 + f * NFOAM
         wgt = 1.0 - chi if f == m else chi
         if wgt == 0.0:
             continue        # no share (chi = 0: CF-Issa's set): skip its exp, same sums
-        e = math.exp(-kappa / mpar[b + B_K1])
-        q += wgt * (mpar[b + B_Q0] + mpar[b + B_Q1] * (1.0 - e) + mpar[b + B_KP] * kappa)
-        dq += wgt * (mpar[b + B_Q1] / mpar[b + B_K1] * e + mpar[b + B_KP])
+        e = math.exp(-kappa / mpar[po + b + B_K1])
+        q += wgt * (mpar[po + b + B_Q0] + mpar[po + b + B_Q1] * (1.0 - e)
+                    + mpar[po + b + B_KP] * kappa)
+        dq += wgt * (mpar[po + b + B_Q1] / mpar[po + b + B_K1] * e + mpar[po + b + B_KP])
     return q, dq
 
 
 @njit(cache=True)
-def elastic_stiffness(mpar, m):
-    """Vertical elastic stiffness (N/m) of the whole footprint on foam m, mixed by chi."""
-    chi = mpar[P_MIX]
-    return ((1.0 - chi) * mpar[FOAM0 + m * NFOAM + B_K]
-            + chi * mpar[FOAM0 + (1 - m) * NFOAM + B_K])
+def elastic_stiffness(mpar, m, po=0):
+    """Vertical elastic stiffness (N/m) of the whole footprint on foam m, mixed by chi
+    (parameters from mpar[po])."""
+    chi = mpar[po + P_MIX]
+    return ((1.0 - chi) * mpar[po + FOAM0 + m * NFOAM + B_K]
+            + chi * mpar[po + FOAM0 + (1 - m) * NFOAM + B_K])
 
 
 @njit(cache=True)
-def _solve_active(state):
+def _solve_active(state, so):
     """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting) into the W_DK entries;
     inactive x = 0. A, r and the active flags are the W_A, W_R and W_ACT entries of
-    `state`, the elimination works in its W_M entries (no views: one array, offsets)."""
+    the model's block at state[so], the elimination works in its W_M entries (no
+    views: one array, offsets)."""
     n = NPATCH
     w = n + 1
     for i in range(n):
-        ai = state[W_ACT + i] > 0.5
+        ai = state[so + W_ACT + i] > 0.5
         for j in range(n):
-            if ai and state[W_ACT + j] > 0.5:
-                state[W_M + i * w + j] = state[W_A + i * n + j]
+            if ai and state[so + W_ACT + j] > 0.5:
+                state[so + W_M + i * w + j] = state[so + W_A + i * n + j]
             elif i == j:
-                state[W_M + i * w + j] = 1.0
+                state[so + W_M + i * w + j] = 1.0
             else:
-                state[W_M + i * w + j] = 0.0
-        state[W_M + i * w + n] = state[W_R + i] if ai else 0.0
+                state[so + W_M + i * w + j] = 0.0
+        state[so + W_M + i * w + n] = state[so + W_R + i] if ai else 0.0
     for c in range(n):
-        p = state[W_M + c * w + c]
+        p = state[so + W_M + c * w + c]
         for i in range(c + 1, n):
-            f = state[W_M + i * w + c] / p
+            f = state[so + W_M + i * w + c] / p
             if f != 0.0:
                 for j in range(c, n + 1):
-                    state[W_M + i * w + j] -= f * state[W_M + c * w + j]
+                    state[so + W_M + i * w + j] -= f * state[so + W_M + c * w + j]
     for i in range(n - 1, -1, -1):
-        s = state[W_M + i * w + n]
+        s = state[so + W_M + i * w + n]
         for j in range(i + 1, n):
-            s -= state[W_M + i * w + j] * state[W_DK + j]
-        state[W_DK + i] = s / state[W_M + i * w + i]
+            s -= state[so + W_M + i * w + j] * state[so + W_DK + j]
+        state[so + W_DK + i] = s / state[so + W_M + i * w + i]
 
 
 @njit(cache=True)
-def _plastic_tilts(state):
+def _plastic_tilts(state, so):
     syp = 0.0
     sxp = 0.0
     for j in range(NPATCH):
-        syp += state[W_CY + j] * state[W_KAP + j]
-        sxp += state[W_CX + j] * state[W_KAP + j]
+        syp += state[so + W_CY + j] * state[so + W_KAP + j]
+        sxp += state[so + W_CX + j] * state[so + W_KAP + j]
     return syp, sxp
 
 
 @njit(cache=True)
 def macro_wrench(mpar, state, cp, commit, w):
+    """`_wrench` on a parameter vector and a state vector of this model alone."""
+    return _wrench(mpar, 0, state, 0, cp, commit, w)
+
+
+@njit(cache=True)
+def _wrench(mpar, po, state, so, cp, commit, w):
     """Foam wrench on the cage (N, N.m; world axes, about its bottom-face centre) for the
-    cage pose cp (m, rotation vector rad, relative to the zero-load rest pose).
+    cage pose cp (m, rotation vector rad, relative to the zero-load rest pose); this
+    model's parameters start at mpar[po], its state at state[so] (offsets, not views:
+    a view costs two atomic reference counts a call, a fifth of a tick).
     Commits crushing, slip and dissipation into `state` when `commit` (its scratch
     entries W_* are overwritten either way). Returns 0, or 2 if the response is not
     finite (state untouched)."""
@@ -154,78 +164,80 @@ def macro_wrench(mpar, state, cp, commit, w):
     sy = sn * ky - c1 * kx * kz          # -R[2, 0]
     sx = sn * kx + c1 * ky * kz          # R[2, 1]
     wc = -cp[2]
-    e = mpar[P_LEVER]
-    ey = mpar[P_LEVER_Y]
-    side = mpar[P_SIDE]
-    kc = mpar[P_KC]
-    dd = mpar[P_DEPTH]
-    kh = mpar[P_KH]
+    e = mpar[po + P_LEVER]
+    ey = mpar[po + P_LEVER_Y]
+    side = mpar[po + P_SIDE]
+    kc = mpar[po + P_KC]
+    dd = mpar[po + P_DEPTH]
+    kh = mpar[po + P_KH]
     g = kc + kh * dd * dd
     # four patches at (+/-e, +/-e_y): sum x^2 = 4 e^2, sum y^2 = 4 e_y^2
     for j in range(n):
         x = _SX[j] * side * e
         y = _SY[j] * ey
-        state[W_D + j] = wc + x * sy - y * sx
-        state[W_K + j] = 0.25 * elastic_stiffness(mpar, _FOAM[j])
-        state[W_CY + j] = x / (4.0 * e * e)
-        state[W_CX + j] = -y / (4.0 * ey * ey)
-        state[W_KAP + j] = state[S_KAPPA + j]
-        state[W_DK + j] = 0.0
-    slx = state[S_SLIP]
-    sly = state[S_SLIP + 1]
+        state[so + W_D + j] = wc + x * sy - y * sx
+        state[so + W_K + j] = 0.25 * elastic_stiffness(mpar, _FOAM[j], po)
+        state[so + W_CY + j] = x / (4.0 * e * e)
+        state[so + W_CX + j] = -y / (4.0 * ey * ey)
+        state[so + W_KAP + j] = state[so + S_KAPPA + j]
+        state[so + W_DK + j] = 0.0
+    slx = state[so + S_SLIP]
+    sly = state[so + S_SLIP + 1]
     for it in range(2):
-        syp, sxp = _plastic_tilts(state)
+        syp, sxp = _plastic_tilts(state, so)
         hx = kh * (cp[0] - slx - dd * syp)
         hy = kh * (cp[1] - sly + dd * sxp)
         worst = 0.0
         for j in range(n):
-            el = state[W_D + j] - state[W_KAP + j]
-            state[W_V + j] = state[W_K + j] * el if el > 0.0 else 0.0
-            xj = (state[W_V + j] - state[W_CY + j] * (kc * syp - dd * hx)
-                  - state[W_CX + j] * (kc * sxp + dd * hy))
-            q, dqj = backbone(mpar, _FOAM[j], state[W_KAP + j])
-            state[W_DQ + j] = dqj
-            state[W_R + j] = xj - 0.25 * q
-            state[W_DQ + j] *= 0.25
-            on = state[W_R + j] > _TOL * max(q, 1.0) and state[W_V + j] > 0.0
-            state[W_ACT + j] = 1.0 if on else 0.0
+            el = state[so + W_D + j] - state[so + W_KAP + j]
+            state[so + W_V + j] = state[so + W_K + j] * el if el > 0.0 else 0.0
+            xj = (state[so + W_V + j] - state[so + W_CY + j] * (kc * syp - dd * hx)
+                  - state[so + W_CX + j] * (kc * sxp + dd * hy))
+            q, dqj = backbone(mpar, _FOAM[j], state[so + W_KAP + j], po)
+            state[so + W_DQ + j] = dqj
+            state[so + W_R + j] = xj - 0.25 * q
+            state[so + W_DQ + j] *= 0.25
+            on = state[so + W_R + j] > _TOL * max(q, 1.0) and state[so + W_V + j] > 0.0
+            state[so + W_ACT + j] = 1.0 if on else 0.0
             if on:
-                worst = max(worst, state[W_R + j] / max(q, 1.0))
+                worst = max(worst, state[so + W_R + j] / max(q, 1.0))
         # the corrector pass only when the linearised hardening left more than a
         # millionth of the load off the surface (the next tick starts from it anyway)
         if worst == 0.0 or (it > 0 and worst < _CORRECT):
             break
         for a in range(n):
             for b in range(n):
-                state[W_A + a * n + b] = g * (state[W_CY + a] * state[W_CY + b]
-                                              + state[W_CX + a] * state[W_CX + b])
-            elastic = state[W_D + a] - state[W_KAP + a] > 0.0
-            state[W_A + a * n + a] += state[W_DQ + a] + (state[W_K + a] if elastic else 0.0)
+                state[so + W_A + a * n + b] = g * (
+                    state[so + W_CY + a] * state[so + W_CY + b]
+                    + state[so + W_CX + a] * state[so + W_CX + b])
+            elastic = state[so + W_D + a] - state[so + W_KAP + a] > 0.0
+            state[so + W_A + a * n + a] += (state[so + W_DQ + a]
+                                            + (state[so + W_K + a] if elastic else 0.0))
         for _ in range(_PASSES):
-            _solve_active(state)
+            _solve_active(state, so)
             changed = False
             for j in range(n):
-                if state[W_ACT + j] > 0.5 and state[W_DK + j] < 0.0:
-                    state[W_ACT + j] = 0.0
+                if state[so + W_ACT + j] > 0.5 and state[so + W_DK + j] < 0.0:
+                    state[so + W_ACT + j] = 0.0
                     changed = True
             if changed:
                 continue
             # an inactive patch pushed past its surface by the others' flow joins
             for j in range(n):
-                if state[W_ACT + j] < 0.5 and state[W_V + j] > 0.0:
-                    res = state[W_R + j]
+                if state[so + W_ACT + j] < 0.5 and state[so + W_V + j] > 0.0:
+                    res = state[so + W_R + j]
                     for b in range(n):
-                        res -= state[W_A + j * n + b] * state[W_DK + b]
-                    if res > _TOL * max(1.0, abs(state[W_R + j])):
-                        state[W_ACT + j] = 1.0
+                        res -= state[so + W_A + j * n + b] * state[so + W_DK + b]
+                    if res > _TOL * max(1.0, abs(state[so + W_R + j])):
+                        state[so + W_ACT + j] = 1.0
                         changed = True
             if not changed:
                 break
         for j in range(n):
-            if state[W_ACT + j] > 0.5 and state[W_DK + j] > 0.0:
-                state[W_KAP + j] += state[W_DK + j]
+            if state[so + W_ACT + j] > 0.5 and state[so + W_DK + j] > 0.0:
+                state[so + W_KAP + j] += state[so + W_DK + j]
     # final loads on the committed plastic state
-    syp, sxp = _plastic_tilts(state)
+    syp, sxp = _plastic_tilts(state, so)
     hx = kh * (cp[0] - slx - dd * syp)
     hy = kh * (cp[1] - sly + dd * sxp)
     vt = 0.0
@@ -233,16 +245,16 @@ def macro_wrench(mpar, state, cp, commit, w):
     qsx = 0.0
     diss = 0.0
     for j in range(n):
-        el = state[W_D + j] - state[W_KAP + j]
-        state[W_V + j] = state[W_K + j] * el if el > 0.0 else 0.0
-        vt += state[W_V + j]
-        qsy += state[W_V + j] * _SX[j] * side * e
-        qsx -= state[W_V + j] * _SY[j] * ey
-        xj = (state[W_V + j] - state[W_CY + j] * (kc * syp - dd * hx)
-              - state[W_CX + j] * (kc * sxp + dd * hy))
-        diss += max(xj, 0.0) * (state[W_KAP + j] - state[S_KAPPA + j])
+        el = state[so + W_D + j] - state[so + W_KAP + j]
+        state[so + W_V + j] = state[so + W_K + j] * el if el > 0.0 else 0.0
+        vt += state[so + W_V + j]
+        qsy += state[so + W_V + j] * _SX[j] * side * e
+        qsx -= state[so + W_V + j] * _SY[j] * ey
+        xj = (state[so + W_V + j] - state[so + W_CY + j] * (kc * syp - dd * hx)
+              - state[so + W_CX + j] * (kc * sxp + dd * hy))
+        diss += max(xj, 0.0) * (state[so + W_KAP + j] - state[so + S_KAPPA + j])
     # lateral: Coulomb cap mu V on the elastic trial, the excess slips
-    cap = mpar[P_MU] * vt
+    cap = mpar[po + P_MU] * vt
     hm = math.sqrt(hx * hx + hy * hy)
     if hm > cap:
         f = cap / hm if hm > 0.0 else 0.0
@@ -252,10 +264,10 @@ def macro_wrench(mpar, state, cp, commit, w):
         slx, sly = nslx, nsly
         hx *= f
         hy *= f
-    kt = mpar[P_KT]
-    tsl = state[S_TSLIP]
+    kt = mpar[po + P_KT]
+    tsl = state[so + S_TSLIP]
     t = kt * (cp[5] - tsl)
-    tcap = mpar[P_MU] * vt * mpar[P_RT]
+    tcap = mpar[po + P_MU] * vt * mpar[po + P_RT]
     if abs(t) > tcap:
         nt = tcap if t > 0.0 else -tcap
         ntsl = cp[5] - nt / kt
@@ -276,21 +288,21 @@ def macro_wrench(mpar, state, cp, commit, w):
             return 2
     if commit:
         for j in range(n):
-            state[S_KAPPA + j] = state[W_KAP + j]
-        state[S_SLIP] = slx
-        state[S_SLIP + 1] = sly
-        state[S_TSLIP] = tsl
-        state[S_DISS] += diss
+            state[so + S_KAPPA + j] = state[so + W_KAP + j]
+        state[so + S_SLIP] = slx
+        state[so + S_SLIP + 1] = sly
+        state[so + S_TSLIP] = tsl
+        state[so + S_DISS] += diss
         for i in range(6):
-            state[S_POSE + i] = cp[i]
+            state[so + S_POSE + i] = cp[i]
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def foam_macro(par, po, state, so, cp, commit, w):
     """The seam's foam entry (solver/codes.py): this model's blocks start at par[po]
     and state[so]."""
-    return macro_wrench(par[po:po + NPAR], state[so:so + NSTATE], cp, commit, w)
+    return _wrench(par, po, state, so, cp, commit, w)
 
 
 # ---------------------------------------------------------------- parameters (host)
