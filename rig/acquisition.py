@@ -3,7 +3,8 @@
 The SOP records "all post-trigger data by elapsed time, 50 Hz data filter, load
 cell data only". Raw rows come from the tick loop (rig/tick_loop.py, NREC columns:
 time, loads, pose, setpoints, cage pose); every channel but time goes through a
-Butterworth low-pass (designed by scipy.signal as second-order sections, state
+Butterworth low-pass (second-order sections as scipy.signal.butter designs them, in
+closed form: rig/butterworth.py, so a run never imports scipy.signal; state
 carried across segments so the filter is continuous over the whole run) and is then
 sampled at the record rate. The filter runs in numba (`_filter_block`): scipy's
 `sosfilt` recursion (direct form II transposed) term for term, so the record is bit
@@ -21,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from rig.butterworth import butter_lowpass_sos, sos_steady_state
 from rig.errors import RigError
 
 
@@ -32,8 +34,7 @@ class Acquisition:
             raise RigError("filter_hz", filter_hz, f"0 < f < {fs / 2:g} Hz (Nyquist)")
         if not 0.0 < record_rate_hz <= fs:
             raise RigError("record_rate_hz", record_rate_hz, f"0 < rate <= {fs:g} Hz (tick)")
-        from scipy import signal       # here, not at import: a CLI refusing bad input
-        self.sos = signal.butter(order, filter_hz, fs=fs, output="sos")   # never loads it
+        self.sos = butter_lowpass_sos(order, filter_hz, fs)    # scipy.signal's, closed form
         self.every = max(1, int(round(fs / record_rate_hz)))
         self.channels = channels
         self.zi = None
@@ -42,8 +43,7 @@ class Acquisition:
     def reset(self, first_row: np.ndarray | None = None) -> None:
         """Start the filter at rest on `first_row` (no start-up transient)."""
         self.phase = 0
-        from scipy import signal
-        zi0 = signal.sosfilt_zi(self.sos)
+        zi0 = sos_steady_state(self.sos)
         level = np.zeros(self.channels - 1) if first_row is None else first_row[1:]
         self.zi = zi0[:, :, None] * level[None, None, :]
 

@@ -124,19 +124,25 @@ def test_the_record_filter_writes_no_subnormal_numbers():
 def test_the_compiled_record_filter_is_scipy_sosfilt_to_the_bit(order):
     """rig/acquisition.py runs the low-pass in numba; over blocks of uneven length (the
     record-rate phase carried across them) it must give exactly scipy's sosfilt output
-    sampled every tenth tick, so records did not change."""
+    on the same sections and start state, sampled every tenth tick. Those (the closed
+    form of rig/butterworth.py) are scipy.signal.butter's and sosfilt_zi's to round-off
+    (tests/test_rig_butterworth.py), and the output then within 1e-14 of the range."""
     from scipy import signal
     from rig.acquisition import Acquisition
+    from rig.butterworth import sos_steady_state
     rng = np.random.default_rng(7)
     raw = rng.normal(0.0, 1e3, (9013, 25))
     raw[:, 0] = np.arange(len(raw)) * 1e-3
     acq = Acquisition(1e-3, order=order)
     cuts = (0, 3001, 3001, 7777, len(raw))
     got = np.vstack([acq.process(raw[i:j]) for i, j in zip(cuts[:-1], cuts[1:])])
+    zi = sos_steady_state(acq.sos)[:, :, None] * raw[0, 1:][None, None, :]
+    want = signal.sosfilt(acq.sos, raw[:, 1:], axis=0, zi=zi)[0][::10]
+    assert np.array_equal(got[:, 0], raw[::10, 0]) and np.array_equal(got[:, 1:], want)
     sos = signal.butter(order, 50.0, fs=1000.0, output="sos")
     zi = signal.sosfilt_zi(sos)[:, :, None] * raw[0, 1:][None, None, :]
-    want = signal.sosfilt(sos, raw[:, 1:], axis=0, zi=zi)[0][::10]
-    assert np.array_equal(got[:, 0], raw[::10, 0]) and np.array_equal(got[:, 1:], want)
+    scipy_design = signal.sosfilt(sos, raw[:, 1:], axis=0, zi=zi)[0][::10]
+    assert np.max(np.abs(got[:, 1:] - scipy_design)) < 1e-14 * np.ptp(raw[:, 1:])
 
 
 @pytest.mark.parametrize("direction", [1.0, -1.0])
