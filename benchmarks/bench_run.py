@@ -11,7 +11,7 @@ loads the numba cache), each with its spread and `uptime`'s load before and afte
   the run's own wall (the summary's wall_s: the plan alone) and the process's CPU
   (user + system; on a shared machine the wall mostly measures the others) beside it.
 
-The real-time factor is the rig time simulated (166.6 s for the FC SOP) over the
+The real-time factor is the rig time simulated (176.7 s for the FC SOP) over the
 seconds measured. Never asserted in tests (the machine is shared). Run
 `python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--json FILE]`.
 """
