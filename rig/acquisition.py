@@ -8,9 +8,9 @@ closed form: rig/butterworth.py, so a run never imports scipy.signal; state
 carried across segments so the filter is continuous over the whole run) and is then
 sampled at the record rate. The filter runs in numba (`_filter_block`): scipy's
 `sosfilt` recursion (direct form II transposed) term for term, so the record is bit
-for bit what `sosfilt` gave, without its per-block copies and without filtering
-rows that the record-rate sampling then throws away as a separate pass (it was a
-seventh of a full FC run).
+for bit what `sosfilt` gives on the same sections, without its per-block copies and
+without filtering rows that the record-rate sampling then throws away as a separate
+pass (it was a seventh of a full FC run).
 
 The filter flushes values below the smallest normal double to zero (as DSP hardware
 does): an IIR output decaying towards a channel that returned to exactly zero would
