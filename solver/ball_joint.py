@@ -45,7 +45,7 @@ from numba import njit
 
 from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, S_CAGE,
                           S_J_FAIL, S_J_JAC, S_J_JOK, S_J_PHI, S_J_SLIP, S_J_STEP,
-                          STATUS_FAILED, STATUS_OK)
+                          FOAM_PROXY, STATUS_FAILED, STATUS_OK, STATUS_RESOLVE, X_TRUST_R)
 from solver.foams import foam_wrench
 
 _TOL_REL = 1e-6      # converged when |residual| <= max(_TOL_NM, _TOL_REL |F| L) N.m
@@ -151,6 +151,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     ok = False
     committed = False
     best0, best1, best_r = p0, p1, math.inf
+    br0, br1 = 0.0, 0.0      # the residual moment at the best iterate (N.m)
     prev0, prev1, pgx, pgy = 0.0, 0.0, 0.0, 0.0
     since = 0            # Newton steps on the carried foam Jacobian this tick
     fmag = 0.0
@@ -176,6 +177,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
         res = max(abs(r0), abs(r1))
         if res < best_r:
             best0, best1, best_r = p0, p1, res
+            br0, br1 = r0, r1
         if res <= max(_TOL_NM, _TOL_REL * fmag * L):
             ok = True
             committed = True
@@ -231,11 +233,35 @@ def respond_bsj(kind, fpar, state, pose, wrench):
         p0 -= d0
         p1 -= d1
         since += 1
+    resolve = False
     if not ok:
         # Newton wandered on the kinks of the friction laws: keep the best iterate
         p0, p1 = best0, best1
         limit = max(_FAIL_NM, _FAIL_REL * fmag * L)
-        if best_r > limit:
+        snap = False
+        if best_r > limit and kind == FOAM_PROXY:
+            # A host-solved foam (the SPH's tangent proxy) whose moment exceeds the
+            # joint's friction torque with a tangent that pushes on: the joint slips and
+            # the cage snaps, with no static tilt near this one (Newton's steps then
+            # head for the slip branch's false root, behind the stick region). Commit
+            # the tilt one trust radius on, in the direction of the unbalanced moment,
+            # and ask the host to re-solve the foam there (STATUS_RESOLVE): the snap is
+            # followed in trust-region steps, each re-equilibrated by the host, until
+            # the foam catches the cage.
+            tx, ty, _, _, _, _, _, _ = _joint_torque(fpar, state, best0, best1, fmag)
+            cap = fpar[P_J_MU] * fmag * fpar[P_J_RADIUS]
+            rn = math.sqrt(br0 * br0 + br1 * br1)
+            if rn > 0.0 and math.sqrt(tx * tx + ty * ty) >= (1.0 - 1e-6) * cap:
+                step = state[so + X_TRUST_R]
+                p0 = best0 + step * br0 / rn
+                p1 = best1 + step * br1 / rn
+                snap = True
+        if snap:
+            resolve = True
+            committed = False
+            aim0, aim1 = 0.0, 0.0
+            state[S_J_JOK] = 0.0
+        elif best_r > limit:
             state[S_J_FAIL] = best_r
             state[S_J_FAIL + 1] = limit
             state[S_J_JOK] = 0.0
@@ -257,6 +283,8 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     wrench[3] = -tx
     wrench[4] = -ty
     wrench[5] = gz
+    if resolve and status != STATUS_FAILED:
+        return STATUS_RESOLVE
     return status
 
 

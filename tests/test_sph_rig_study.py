@@ -17,11 +17,11 @@ RES, PEAK = 6, 600.0
 
 
 @lru_cache(maxsize=None)
-def _run(setup="fc", res=RES, peak=PEAK, options: SphOptions | None = None):
-    """SOP on the SPH specimen (speed-up 20): (summary, collector)."""
+def _run(setup="fc", res=RES, peak=PEAK, options: SphOptions | None = None, speedup=20.0):
+    """SOP on the SPH specimen (speed-up 20 unless said): (summary, collector)."""
     col = Collector()
     opts = {"sph_options": options} if options is not None else {"resolution": res}
-    s = run_sop(setup, specimen="sph", speedup=20.0, peak_n=peak, subscribers=(col,),
+    s = run_sop(setup, specimen="sph", speedup=speedup, peak_n=peak, subscribers=(col,),
                 rig_options={"specimen_options": opts})
     return s, col
 
@@ -88,3 +88,23 @@ def test_fc_tilts_and_subsides_more_than_bsj_on_the_sph_specimen():
     assert bsj["exit_status"] == "success"
     assert fc["rotation_deg"] > 2.0 * max(bsj["rotation_deg"], 0.0) and fc["rotation_deg"] > 0.1
     assert fc["axial_subsidence_mm"] > bsj["axial_subsidence_mm"] > 0.0
+
+
+@pytest.mark.slow
+def test_bsj_follows_the_tilt_snap_when_the_joint_slips():
+    """BSJ at 8 per edge, the SOP at its own pace: at 2.23 kN the foam's moment about the
+    ball reaches the joint's friction torque mu_j |F| r with a tangent that pushes on,
+    so no static tilt is near the level one (the joint solve aborted here: 'no cage
+    tilt balances'; at speed-up 20 or a 3 kN peak the path misses that point). The
+    kernel follows the snap in trust-region steps, each re-solved by the SPH, and the
+    whole SOP completes; at the peak the joint carries at most its friction torque, and
+    the cage has tilted well past the stick range (P_J_STICK = 1e-4 rad)."""
+    s, col = _run("bsj", res=8, peak=4000.0, speedup=1.0)
+    assert s["exit_status"] == "success", s.get("events")
+    rec = np.vstack(col.blocks["peak"])
+    f = np.linalg.norm(rec[:, [C["load_Fx_n"], C["load_Fy_n"], C["load_Fz_n"]]], axis=1)
+    m = np.hypot(rec[:, C["load_Mx_nm"]], rec[:, C["load_My_nm"]])
+    cap = 0.08 * f * 0.0127                   # mu_j (rig default) x |F| x ball radius
+    assert np.all(m <= cap * 1.02 + 0.05)     # + the load cell's noise (N.m)
+    _, _, ry = _curve(col)
+    assert abs(ry[-1]) > np.radians(0.5)
