@@ -2,16 +2,18 @@
 
     .venv/bin/python benchmarks/sph_momentum_form.py mass|volume fc|bsj N [sph_study options]
 
-Sets solver/sph/defaults.toml's `momentum_form` for this process only, then runs
-sph_study.py with the remaining arguments (its --out names the JSON). Made the
-A/B in benchmarks/results/sph_momentum_form_ab_8.json.
+The same as `benchmarks/sph_study.py fc|bsj N --opt momentum_form=FORM [options]`
+(SphOptions.momentum_form, which the run's JSON records under sph_options); its
+--out names the JSON. Made the A/B in benchmarks/results/sph_momentum_form_ab_8.json
+(then by setting the defaults' form for the process; the field gives the same runs).
 """
-import sys, runpy
-form = sys.argv.pop(1)
-if form not in ("mass", "volume"):
-    sys.exit(f"momentum form {form!r}: allowed mass | volume")
-import solver.sph.numerics as N
-N._defaults()["momentum_form"] = form
-sys.argv = ["benchmarks/sph_study.py"] + sys.argv[1:]
+import sys
 from pathlib import Path
-runpy.run_path(str(Path(__file__).with_name("sph_study.py")), run_name="__main__")
+
+sys.path.insert(0, str(Path(__file__).parent))
+from sph_study import main  # noqa: E402
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] not in ("mass", "volume"):
+        sys.exit(f"momentum form {sys.argv[1:2]}: allowed mass | volume")
+    sys.exit(main(sys.argv[2:] + ["--opt", f"momentum_form={sys.argv[1]}"]))

@@ -1,7 +1,10 @@
 """SPH specimen in the rig: one FC or BSJ SOP run, its curve and cost, as JSON.
 
     .venv/bin/python benchmarks/sph_study.py fc 12 [--peak-n 4000] [--speedup 10]
-        [--trust-um 50] [--no-adapt] [--tag NAME]
+        [--trust-um 50] [--no-adapt] [--tag NAME] [--opt FIELD=VALUE ...]
+
+e.g. `--opt momentum_form=volume` (SphOptions.momentum_form: the SPH pair force
+between the two foams' unequal particle masses).
 
 Writes benchmarks/results/sph_<setup>_<res>[_<tag>].json: the run summary, the axial
 subsidence (mm) and rotation (deg, + into the weak foam) at 1, 2, 3, 4 kN on the
@@ -24,7 +27,8 @@ import numpy as np
 from protocols.analysis import Collector
 from protocols.sop import run_sop
 from rig.layout import COLUMNS, REC_CAGE
-from solver.sph.specimen import SphOptions
+from solver.errors import SpecimenError
+from solver.sph.specimen import SphOptions, check_options
 
 C = {n: i for i, n in enumerate(COLUMNS)}
 OUT = Path(__file__).parent / "results"
@@ -109,6 +113,10 @@ def main(argv=None) -> int:
         typ = type(getattr(SphOptions(), k))
         kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
     o = SphOptions(**kw)
+    try:
+        check_options(o)        # a bad --opt value is named before the rig starts
+    except SpecimenError as exc:
+        ap.error(f"--opt: {exc}")
     code = code_version()       # at the start: the code this process runs
     col = Collector()
     seen = {"plan_step": None, "plan_steps": []}

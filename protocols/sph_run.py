@@ -1,7 +1,8 @@
 """`run`/`compare` with `--specimen sph`: its options, progress line and field output.
 
-- options: `--resolution N` (particles per cube edge) and `--edge-mm 22.4|25.4`,
-  refused with any other specimen (they would be silently ignored);
+- options: `--resolution N` (particles per cube edge), `--edge-mm 22.4|25.4` and
+  `--momentum-form mass|volume` (the SPH pair force between the two foams' unequal
+  particle masses), refused with any other specimen (they would be silently ignored);
 - progress on stderr while the rig runs: SPH step, axial force of the last re-solve,
   percent of the peak force and time left (protocols/progress.py);
 - when the run's stop document comes and it was recorded (`--out FILE.h5`): the SPH
@@ -28,14 +29,21 @@ def add_arguments(p) -> None:
                    help="SPH particles per cube edge (--specimen sph; default 12)")
     p.add_argument("--edge-mm", type=float, default=None,
                    help="SPH foam cube edge in mm: 22.4 (tested, default) or 25.4 (study's FE)")
+    p.add_argument("--momentum-form", default=None, metavar="mass|volume",
+                   help="SPH pair force between particles of unequal mass (--specimen sph; "
+                        "default mass)")
+
+
+#: (option key of the sph builder, its flag)
+FLAGS = (("resolution", "--resolution"), ("edge_mm", "--edge-mm"),
+         ("momentum_form", "--momentum-form"))
 
 
 def specimen_options(args) -> dict:
-    given = {k: v for k, v in (("resolution", args.resolution), ("edge_mm", args.edge_mm))
-             if v is not None}
+    given = {k: getattr(args, k) for k, _ in FLAGS if getattr(args, k) is not None}
     if given and args.specimen != "sph":
-        flag = "--resolution" if "resolution" in given else "--edge-mm"
-        raise RigError(flag, next(iter(given.values())), "only with --specimen sph")
+        key, flag = next((k, f) for k, f in FLAGS if k in given)
+        raise RigError(flag, given[key], "only with --specimen sph")
     return given
 
 

@@ -48,6 +48,7 @@ from .drivers import DAMPING_RATIO, SPEED_FRACTION, effective_wave_speed, quasi_
 from .errors import SimulationError
 from .geometry import foam_sandwich
 from .integrator import Simulation
+from .numerics import MOMENTUM_FORMS, Numerics
 from .output import fields as sph_fields
 from .shapes import shape_sdf
 
@@ -144,6 +145,12 @@ class SphOptions:
                                          # time while it stays clear (`cage_clearance`)
     cage_edge_radius_m: float = 0.0      # the cage's edges and corners rounded (0: sharp;
                                          # machined cages 0.2-1 mm; the study's factor)
+    momentum_form: str = "mass"          # the pair force between particles of unequal
+                                         # mass (solver/sph/defaults.toml): "mass" or
+                                         # "volume" (Hu & Adams). The two foams differ
+                                         # in density 1.5x; FC 8 to the peak: 4 kN
+                                         # figures within 0.7 % / 3 % of each other
+                                         # (benchmarks/results/sph_momentum_form_ab_8.json)
 
 
 def check_options(o: SphOptions) -> None:
@@ -171,6 +178,8 @@ def check_options(o: SphOptions) -> None:
         raise SpecimenError("sph.unload_share", o.unload_share, "(0, 1] of the peak load")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
         raise SpecimenError("sph.trust_m", o.trust_m, f"[{o.trust_min_m:g}, {o.trust_max_m:g}] m")
+    if o.momentum_form not in MOMENTUM_FORMS:
+        raise SpecimenError("--momentum-form", o.momentum_form, " | ".join(MOMENTUM_FORMS))
     r_max = 0.49 * min(CAGE_SIZE_M)
     if not (isinstance(o.cage_edge_radius_m, (int, float)) and 0.0 <= o.cage_edge_radius_m <= r_max):
         raise SpecimenError("sph.cage_edge_radius_m", o.cage_edge_radius_m, f"[0, {r_max:g}] m")
@@ -325,6 +334,7 @@ class SphFoam:
         self.model = model
         self.sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[self.body],
                               domain=model.domain,
+                              numerics=Numerics.from_defaults(momentum_form=o.momentum_form),
                               damping_per_s=quasi_static_damping(model, o.damping_ratio))
         self.move_damping_per_s = self.sim.damping_per_s
         self.hold_damping_per_s = quasi_static_damping(model, o.settle_damping_ratio)
@@ -605,7 +615,7 @@ class SphFoam:
         """The run figures the CLI adds to its JSON."""
         return {"particles": self.particles, "sph_steps": self.sph_steps,
                 "resolves": len(self.records), "max_ke_ratio": self.max_ke_ratio,
-                "sph_wall_s": self.wall_s}
+                "sph_wall_s": self.wall_s, "momentum_form": self.sim.num.momentum_form}
 
     def describe(self) -> dict:
         o = self.options
@@ -618,10 +628,11 @@ class SphFoam:
 
 def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrides=None,
           resolution: int | None = None, edge_mm: float | None = None,
+          momentum_form: str | None = None,
           sph_options: SphOptions | None = None, pair=None, model_factory=None,
           **rest) -> Specimen:
-    """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4; pair and
-    model_factory as SphFoam takes them (the study's foams)."""
+    """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4, --momentum-form
+    mass|volume; pair and model_factory as SphFoam takes them (the study's foams)."""
     for k, v in (("materials", materials), ("winkler_overrides", winkler_overrides), *rest.items()):
         if v is not None:
             raise SpecimenError(k, v, "not set: the sph specimen takes no such option")
@@ -631,6 +642,8 @@ def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrid
         kw["resolution"] = resolution
     if edge_mm is not None:
         kw["edge_m"] = float(edge_mm) * 1e-3
+    if momentum_form is not None:
+        kw["momentum_form"] = momentum_form
     if kw:
         o = SphOptions(**{**{k: getattr(o, k) for k in o.__dataclass_fields__}, **kw})
     return Specimen(SphFoam(family, o, pair, model_factory), fixture)
