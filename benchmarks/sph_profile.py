@@ -2,6 +2,8 @@
 
     .venv/bin/python benchmarks/sph_profile.py [--resolution 8] [--peak-n 4000]
         [--setup fc] [--whole] [--tag NAME]
+    .venv/bin/python benchmarks/sph_profile.py --resolve-profile 8,16 [--tag NAME]
+    .venv/bin/python benchmarks/sph_profile.py --step-cost 8,16,32 [--tag NAME]
 
 Runs (1) the FC (or BSJ) SOP on the SPH specimen to the peak hold (`--whole`: SOP
 13's return too) and (2) `solver.sph.drivers.cage_force_ramp` over the same load
@@ -15,6 +17,10 @@ under cProfile, and writes benchmarks/results/sph_profile_<setup>_<N>[_<tag>].js
   acquisition, the rest. Self time of each function; numpy and other builtins are
   given to their callers' categories in proportion to the calls' time;
 - the same two runs' wall times without the profiler, so its overhead shows.
+
+`--resolve-profile`: only the rig specimen's re-solves (FC weld, the cage pressed to
+30, 60, ... 180 um), one of them under cProfile split the same way, the later ones
+timed plainly (wall and CPU ms per step): a re-solve's steps at the rig's counts.
 
 SPH step and re-solve counts are deterministic; wall times are what this shared
 machine gave (the load average is recorded before and after).
@@ -229,6 +235,51 @@ def step_cost(resolutions, steps: int, repeats: int = 3) -> list[dict]:
     return out
 
 
+def resolve_profile(resolutions, depths_um=(30.0, 60.0, 90.0, 120.0, 150.0, 180.0),
+                    profiled=2) -> list[dict]:
+    """One re-solve's SPH steps at each resolution, split by `CATEGORIES`: the rig's
+    specimen (FC weld: the cage pose is the target) pressed by re-solves to each of
+    `depths_um` in turn, the first `profiled` (warm-up and compile) left out of the
+    timing, the next one under cProfile, the rest timed plainly (ms per step, median)."""
+    from solver.sph.specimen import SphFoam
+    out = []
+    for r in resolutions:
+        foam = SphFoam("CF-Issa", SphOptions(resolution=r))
+        block = foam.initial_state()
+        plain, prof_res = [], None
+        for k, d in enumerate(depths_um):
+            pose = np.array([0.0, 0.0, -d * 1e-6, 0.0, 0.0, 0.0])
+            s0 = foam.sph_steps
+            prof = cProfile.Profile() if k == profiled else None
+            t, c = time.perf_counter(), time.process_time()
+            if prof:
+                prof.enable()
+            foam.resolve(block, pose)
+            if prof:
+                prof.disable()
+            wall = time.perf_counter() - t
+            cpu = time.process_time() - c
+            steps = foam.sph_steps - s0
+            if prof:
+                b = breakdown(prof)
+                prof_res = {"depth_um": d, "sph_steps": steps, "wall_s": wall,
+                            "profile_ms_per_sph_step": {c: 1e3 * v / max(steps, 1)
+                                                        for c, v in b.items()}}
+            elif k > profiled:
+                plain.append({"depth_um": d, "sph_steps": steps,
+                              "ms_per_step": 1e3 * wall / max(steps, 1),
+                              "cpu_ms_per_step": 1e3 * cpu / max(steps, 1)})
+        p = foam.sim
+        out.append({"per_edge": r, "particles": int(p.p.n),
+                    "ghosts": int(p.ghosts.n), "rows_next_to_a_wall": int(p.ghost_rows.size),
+                    "profiled_resolve": prof_res, "plain_resolves": plain,
+                    "ms_per_step_median": float(np.median([q["ms_per_step"] for q in plain])),
+                    "cpu_ms_per_step_median": float(np.median([q["cpu_ms_per_step"]
+                                                               for q in plain])),
+                    "fz_n": float(block[__import__("solver.codes", fromlist=["X_W0"]).X_W0 + 2])})
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--resolution", type=int, default=8)
@@ -242,18 +293,23 @@ def main(argv=None) -> int:
                     help="only the ms per SPH step at these resolutions (writes "
                          "sph_step_cost[_TAG].json)")
     ap.add_argument("--steps", type=int, default=20, help="steps per --step-cost repeat")
+    ap.add_argument("--resolve-profile", default=None, metavar="N,N,..",
+                    help="only one re-solve's steps, profiled, at these resolutions (writes "
+                         "sph_resolve_profile[_TAG].json)")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
-    if a.step_cost:
-        res = {"command": "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None
-                                                                   else argv),
-               "step_cost": step_cost([int(v) for v in a.step_cost.split(",")], a.steps),
-               "machine": {"load_average_before": load0, "load_average_after": os.getloadavg(),
-                           "note": "shared 2-core machine: as measured"}}
-        name = "sph_step_cost" + (f"_{a.tag}" if a.tag else "") + ".json"
-        (OUT / name).write_text(json.dumps(res, indent=1, default=float))
-        print(json.dumps(res, indent=1, default=float))
-        return 0
+    command = "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    for mode, run, stem in (("resolve_profile", lambda rs: resolve_profile(rs), "sph_resolve_profile"),
+                            ("step_cost", lambda rs: step_cost(rs, a.steps), "sph_step_cost")):
+        if getattr(a, mode):
+            res = {"command": command, "numba_threads": int(__import__("numba").get_num_threads()),
+                   mode: run([int(v) for v in getattr(a, mode).split(",")]),
+                   "machine": {"load_average_before": load0, "load_average_after": os.getloadavg(),
+                               "note": "shared 2-core machine: as measured"}}
+            name = stem + (f"_{a.tag}" if a.tag else "") + ".json"
+            (OUT / name).write_text(json.dumps(res, indent=1, default=float))
+            print(json.dumps(res, indent=1, default=float))
+            return 0
     res = {"command": "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None else argv),
            "numba_threads": int(__import__("numba").get_num_threads()),
            "rig_profiled": rig_run(a, True)}

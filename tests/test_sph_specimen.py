@@ -26,6 +26,7 @@ def cli(*args):
     (("--resolution", "3"), "--resolution", "[6, 256]"),
     (("--edge-mm", "30"), "--edge-mm", "22.4 | 25.4"),
     (("--resolution", "256"), "--resolution", "GiB available"),
+    (("--momentum-form", "energy"), "--momentum-form", "mass | volume"),
 ])
 def test_bad_sph_input_is_named_before_anything_is_allocated(args, flag, says):
     r = cli("run", "fc", "--specimen", "sph", *args)
@@ -35,6 +36,27 @@ def test_bad_sph_input_is_named_before_anything_is_allocated(args, flag, says):
 def test_sph_options_with_another_specimen_are_refused():
     r = cli("run", "fc", "--resolution", "8")
     assert r.returncode == 2 and "--resolution" in r.stderr and "--specimen sph" in r.stderr
+
+
+def test_momentum_form_with_another_specimen_is_refused():
+    r = cli("run", "fc", "--momentum-form", "volume")
+    assert r.returncode == 2 and "--momentum-form" in r.stderr and "--specimen sph" in r.stderr
+
+
+def test_the_momentum_form_reaches_the_sph_and_its_record():
+    """momentum_form is passed to the specimen's Simulation: the volume form's pair force
+    differs from the mass form's only between particles of unequal mass, i.e. across the
+    20/30 PCF interface (1.5x density), so the cage wrench 120 um deep changes, but by
+    well under 1 % of the axial load (measured: Fx 2.4 N, Fz 0.6 N at 744 N)."""
+    w = {}
+    for form in ("mass", "volume"):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"), resolution=6, momentum_form=form)
+        w[form] = sp.respond(np.array([0.0, 0.0, -1.2e-4, 0.0, 0.0, 0.0]))
+        assert sp.foam.sim.num.momentum_form == form
+        assert sp.run_info()["momentum_form"] == form == sp.describe()["momentum_form"]
+    d = np.abs(w["volume"] - w["mass"])
+    assert d[0] > 1e-3 * w["mass"][2]                  # the option is not ignored
+    assert np.all(d[:3] < 0.01 * w["mass"][2]) and np.all(d[3:] < 0.01 * w["mass"][2] * 8e-3)
 
 
 def test_resolve_answers_the_sph_wrench_and_a_secant_tangent():

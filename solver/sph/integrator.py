@@ -143,7 +143,9 @@ class Simulation:
         self._wbuf = np.zeros((NCHUNK, max(1, len(self.walls)), 4))
         self._bbuf = np.zeros((NCHUNK, max(1, len(self.bodies)), bodies_mod.NSUM))
         self.wall_force = np.zeros((len(self.walls), 3))
+        self._wall_key = None
         self.nl = None
+        self._held = False
         self._rebuild()
         self.kinetic_j = float(0.5 * np.sum(self.p.mass[:, None] * self.p.v ** 2))
         self.energy_in_j = self.kinetic_j
@@ -180,7 +182,7 @@ class Simulation:
         for name in ("L", "gsum", "aw", "srho2", "rstress", "has_r", "acc", "csound"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         self.rebuilds += 1
-        self._packed_walls = walls_mod.pack(self.walls)
+        self._pack_walls()
         self._wall_ref = self._packed_walls[0].copy()
         wp, wn, _, _ = self._packed_walls
         self.ghosts = Ghosts.select(self.p.x, wp, wn, self.nl.cutoff)
@@ -190,6 +192,16 @@ class Simulation:
         # would put most of the work on the thread that holds the bottom layers
         self.ghost_rows = np.flatnonzero(np.diff(self.gstart))
         self.aw[:] = 0.0
+
+    def _pack_walls(self) -> None:
+        """`_packed_walls` = walls_mod.pack(self.walls), packed again only when a wall's
+        point, normal, velocity or friction changed (the specimen's five walls never
+        do: packing them anew cost ~25 us a step, 1-2 % of a step at 512 particles)."""
+        key = tuple((w.point.tobytes(), w.normal.tobytes(), w.velocity.tobytes(), w.friction)
+                    for w in self.walls)
+        if key != self._wall_key:
+            self._packed_walls = walls_mod.pack(self.walls)
+            self._wall_key = key
 
     def _mirror_kinematics(self) -> None:
         p, g = self.p, self.ghosts
@@ -213,7 +225,7 @@ class Simulation:
 
     def _update_stress(self, dt: float) -> None:
         p, t, g = self.p, self.table, self.ghosts
-        self._packed_walls = walls_mod.pack(self.walls)
+        self._pack_walls()
         self._mirror_kinematics()
         gradient_pairs(p.x, p.v, p.h, p.mass / p.rho, self.nl, self.gsum)
         if g.n:
@@ -267,21 +279,31 @@ class Simulation:
         if self.p.n >= SERIAL_BELOW:
             yield
             return
-        prev = numba.get_num_threads()
-        if prev == 1:
-            # already serial (NUMBA_NUM_THREADS=1, or a caller holding this context
-            # across many steps, as the rig's re-solve does): two lock round trips a
-            # step saved
+        if self._held:
+            # a caller holds this context across many steps (the rig's re-solve): the
+            # steps inside need no thread query (~10 us each)
             yield
             return
-        numba.set_num_threads(1)
+        prev = numba.get_num_threads()
+        self._held = True
         try:
-            yield
+            if prev == 1:
+                # already serial (NUMBA_NUM_THREADS=1): two lock round trips a step saved
+                yield
+                return
+            numba.set_num_threads(1)
+            try:
+                yield
+            finally:
+                numba.set_num_threads(prev)
         finally:
-            numba.set_num_threads(prev)
+            self._held = False
 
     def step(self) -> None:
         """Advance by one time step; raises SimulationError (state rolled back) on failure."""
+        if self._held:
+            self._step()
+            return
         with self.threads():
             self._step()
 
@@ -296,7 +318,8 @@ class Simulation:
         for body in self.bodies:
             body.advance(self.t, dt, self.damping_per_s)
         for wall in self.walls:
-            wall.point = wall.point + dt * wall.velocity
+            if wall.velocity.any():     # a fixed wall keeps its point (and its packing)
+                wall.point = wall.point + dt * wall.velocity
         self.t += dt
         self.steps += 1
         a = self._adv

@@ -326,6 +326,7 @@ class SphFoam:
         mass = CAGE_DENSITY_KG_M3 * a * b * h
         self._from = np.zeros(6)          # SPH cage pose at the start of the current move
         self._to = np.zeros(6)
+        self._held_pose = None            # (bytes of _to, position, rotation) of the hold
         self._t0 = 0.0
         self._t1 = 0.0
         self.body = cage((0.0, 0.0, 0.0), size=CAGE_SIZE_M, friction=o.friction,
@@ -357,7 +358,11 @@ class SphFoam:
     def _path(self, t: float):
         """Prescribed cage pose at SPH time t: linear from _from to _to over [_t0, _t1]."""
         if t >= self._t1 or self._t1 <= self._t0:
-            p = self._to
+            # the hold: the same pose every step, its rotation matrix computed once
+            key = self._to.tobytes()
+            if self._held_pose is None or self._held_pose[0] != key:
+                self._held_pose = (key, self._to[:3].copy(), rotation_exp(self._to[3:]))
+            return self._held_pose[1].copy(), self._held_pose[2].copy()
         else:
             f = max(0.0, (t - self._t0) / (self._t1 - self._t0))
             p = self._from + f * (self._to - self._from)
