@@ -15,5 +15,7 @@ from sph_study import main  # noqa: E402
 
 if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] not in ("mass", "volume"):
-        sys.exit(f"momentum form {sys.argv[1:2]}: allowed mass | volume")
+        print(f"sph_momentum_form.py: error: momentum form = {sys.argv[1:2]} is invalid; "
+              "allowed: mass | volume", file=sys.stderr)
+        sys.exit(2)
     sys.exit(main(sys.argv[2:] + ["--opt", f"momentum_form={sys.argv[1]}"]))
