@@ -13,7 +13,9 @@ loads the numba cache), each with its spread and `uptime`'s load before and afte
 
 The real-time factor is the rig time simulated (176.7 s for the FC SOP) over the
 seconds measured. Never asserted in tests (the machine is shared). Run
-`python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--json FILE]`.
+`python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--plan-only] [--json FILE]`;
+A/B against another tree: run this script with that tree as the working directory and
+on PYTHONPATH, interleaved with this one (the script measures, the tree is measured).
 """
 from __future__ import annotations
 
@@ -84,6 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--specimen", default=DEFAULT)
     ap.add_argument("--json", default=None, metavar="FILE", help="write the results here")
+    ap.add_argument("--plan-only", action="store_true",
+                    help="only the plan CPU (no `vivo-bench run` processes): for A/B rounds")
     args = ap.parse_args(argv)
     out = {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "cpus": os.cpu_count(), "specimen": args.specimen, "repeats": args.repeats,
@@ -94,7 +98,7 @@ def main(argv=None) -> int:
               f"{p['cpu']['median_s']:.3f} s ({p['cpu']['min_s']:.3f}-{p['cpu']['max_s']:.3f}) "
               f"for {p['sim_s']:.1f} s -> {p['cpu']['realtime_factor']:.0f}x real time "
               f"(wall {p['wall']['median_s']:.3f} s)", flush=True)
-    for setup in SETUPS:
+    for setup in SETUPS if not args.plan_only else ():
         for record in (False, True):
             c = cli_wall(setup, args.specimen, args.repeats, record)
             out["cli"][f"{setup}{'_out' if record else ''}"] = c

@@ -2,8 +2,8 @@
 tick), the figures of issue 12's speed target.
 
 1. Single runs (`scored_run`, what one sweep point runs): median wall and CPU time of
-   `--repeats` runs, and where the CPU time goes (the compiled tick loop, the
-   load-cell noise draws, the 50 Hz record filter, the rest: plan, runner, scoring).
+   `--repeats` runs, and where the CPU time goes (the compiled tick loop with the
+   load-cell noise it draws, the 50 Hz record filter, the rest: plan, runner, scoring).
 2. Sweeps of `--points` points (ki from 0.5x to 2x the shipped gain) with local
    worker processes (each of `--workers`) and on a dask LocalCluster with the same
    numbers of worker processes (started, and warmed by a 2-point sweep, before the
@@ -32,12 +32,12 @@ def load_average() -> list[float]:
 def single_runs(specimen: str, repeats: int) -> dict:
     """Median wall and CPU of full FC runs, with the CPU split by part."""
     import rig.acquisition as acq_mod
-    import rig.loadcell as lc_mod
     import rig.machine as machine_mod
     from controllers import gains as gainsets
     from protocols.tuning_runs import scored_run
 
-    spent = {"tick_loop": 0.0, "noise_draws": 0.0, "record_filter": 0.0}
+    # the load-cell noise is drawn inside the tick loop (rig/noise.py): counted there
+    spent = {"tick_loop": 0.0, "record_filter": 0.0}
 
     def timed(key, fn):
         def wrapper(*a, **k):
@@ -48,10 +48,9 @@ def single_runs(specimen: str, repeats: int) -> dict:
                 spent[key] += time.process_time() - t
         return wrapper
 
-    originals = (machine_mod.run_segment, machine_mod.noise_draws, acq_mod.Acquisition.process)
+    originals = (machine_mod.run_segment, acq_mod.Acquisition.process)
     machine_mod.run_segment = timed("tick_loop", originals[0])
-    machine_mod.noise_draws = timed("noise_draws", lc_mod.noise_draws)
-    acq_mod.Acquisition.process = timed("record_filter", originals[2])
+    acq_mod.Acquisition.process = timed("record_filter", originals[1])
     gs = gainsets.load()
     try:
         scored_run("fc", specimen, "CF-Issa", gs)          # numba cache load, envelopes
@@ -65,7 +64,7 @@ def single_runs(specimen: str, repeats: int) -> dict:
             cpus.append(time.process_time() - c)
             parts.append(dict(spent))
     finally:
-        machine_mod.run_segment, machine_mod.noise_draws, acq_mod.Acquisition.process = originals
+        machine_mod.run_segment, acq_mod.Acquisition.process = originals
     med = {k: statistics.median(p[k] for p in parts) for k in spent}
     med["rest"] = statistics.median(cpus) - sum(med.values())
     return {"specimen": specimen, "repeats": repeats, "exit_status": score.exit_status,

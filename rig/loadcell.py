@@ -9,14 +9,17 @@ W_gravity is the weight of the fixture mass hanging below the cell (mass m, cent
 of mass r_c in the cell frame), seen in the cell frame as it tilts (small angles):
 F = (m g ry, -m g rx, -m g), M = r_c x F. Auto-zero stores the mean raw reading and
 the pose at that moment. C is the identity unless a crosstalk matrix is given.
-Arrays: `lcp[channel, LC_*]`, `lcx` (6x6 crosstalk), `lcg` = (m, rcx, rcy, rcz,
-comp on, g-reading at zero x6); indices in rig/layout.py.
+Noise: white, Gaussian, `LC_NOISE` standard deviation per channel, drawn per reading
+from a seeded generator (rig/noise.py). Arrays: `lcp[channel, LC_*]`, `lcx` (6x6
+crosstalk), `lcg` = (m, rcx, rcy, rcz, comp on, g-reading at zero x6); indices in
+rig/layout.py.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
+from rig.noise import normal, stream
 from rig.layout import (LC_NOISE, LC_OFFSET, LC_ZERO, LCG_AT_ZERO, LCG_COMP, LCG_MASS,
                         LCG_RCX, LCG_RCY, LCG_RCZ, NLC, NLCG)
 GRAVITY_M_S2 = 9.80665
@@ -39,50 +42,28 @@ def gravity_wrench(lcg, pose, out):
 
 
 @njit(cache=True, inline="always")
-def read_sample(lcp, lcx, lcg, w_spec, pose, z, k, gw, out):
-    """Load-cell reading into `out` (6) with the noise draws of row k of `z` (rows of six
-    standard normals, one per channel; an empty `z` means noise-free); `gw` is scratch
-    for the gravity wrench. The tick loop draws a chunk's noise in one call before it
-    starts (rig/machine.py), which is cheaper than one draw per channel per tick."""
+def read_sample(lcp, lcx, lcg, w_spec, pose, rng, gw, out):
+    """Load-cell reading into `out` (6), its noise drawn from the generator state `rng`
+    (rig/noise.py: six standard normals a reading, channel order; an empty `rng` means
+    noise-free); `gw` is scratch for the gravity wrench."""
     gravity_wrench(lcg, pose, gw)
-    noisy = z.shape[0] > 0
+    noisy = rng.shape[0] > 0
     for i in range(6):
         acc = 0.0
         for j in range(6):
             acc += lcx[i, j] * (w_spec[j] + gw[j])
         acc += lcp[i, LC_OFFSET] - lcp[i, LC_ZERO]
         if noisy:
-            acc += lcp[i, LC_NOISE] * z[k, i]
+            acc += lcp[i, LC_NOISE] * normal(rng)
         if lcg[LCG_COMP] != 0.0:
             acc -= gw[i] - lcg[LCG_AT_ZERO + i]
         out[i] = acc
 
 
 @njit(cache=True)
-def read(lcp, lcx, lcg, w_spec, pose, noisy, gw, out):
-    """Load-cell reading into `out` (6), drawing its noise from numba's generator when
-    `noisy` (the same sequence as numpy's legacy RandomState: channel order)."""
-    z = np.zeros((1 if noisy else 0, 6))
-    if noisy:
-        for i in range(6):
-            z[0, i] = np.random.standard_normal()
-    read_sample(lcp, lcx, lcg, w_spec, pose, z, 0, gw, out)
-
-
-def noise_draws(seed: int, ticks: int, noisy: bool,
-                rng: np.random.RandomState | None = None) -> np.ndarray:
-    """The standard-normal draws of `ticks` ticks (ticks, 6) from `seed`: numpy's
-    legacy generator, the stream numba's `np.random.seed(seed)` gives, channel by
-    channel and tick by tick; (0, 6) when the cell is noise-free. `rng`, a
-    RandomState the caller keeps, is re-seeded instead of building a new one: the
-    same stream, without the half millisecond a new RandomState costs (it first
-    seeds itself from the OS entropy pool), which was 5 % of a fast FC run."""
-    if not noisy:
-        return np.zeros((0, 6))
-    if rng is None:
-        return np.random.RandomState(seed).standard_normal((ticks, 6))
-    rng.seed(seed)
-    return rng.standard_normal((ticks, 6))
+def read(lcp, lcx, lcg, w_spec, pose, rng, gw, out):
+    """`read_sample` as a call of its own (host side, tests)."""
+    read_sample(lcp, lcx, lcg, w_spec, pose, rng, gw, out)
 
 
 def arrays(offset, noise, crosstalk=None, mass_kg=0.0, com_m=(0.0, 0.0, 0.0),
@@ -106,7 +87,8 @@ def auto_zero(lcp, lcx, lcg, w_spec, pose) -> None:
     out = np.zeros(6)
     comp = lcg[LCG_COMP]
     lcg[LCG_COMP] = 0.0
-    read(lcp, lcx, lcg, np.asarray(w_spec, float), np.asarray(pose, float), False, gw, out)
+    read(lcp, lcx, lcg, np.asarray(w_spec, float), np.asarray(pose, float), stream(0, False),
+         gw, out)
     lcg[LCG_COMP] = comp
     lcp[:, LC_ZERO] = out
     gravity_wrench(lcg, np.asarray(pose, float), gw)

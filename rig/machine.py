@@ -24,7 +24,8 @@ from rig.errors import RigError
 from rig.event_monitor import (EXIT_RESOLVE, EXIT_SPECIMEN, EXIT_STOP_REQUEST, EXIT_TIMEOUT,
                                monitor_array)
 from rig.loadcell import arrays as loadcell_arrays
-from rig.loadcell import auto_zero, noise_draws
+from rig.loadcell import auto_zero
+from rig.noise import stream as noise_stream
 from rig.layout import (AX_AMAX, AX_CAP, AX_ENC, AX_MODE, AX_OSC, AX_REF, AX_TRAVEL, AX_U,
                         AX_UREF, AX_VLIG, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX, NFB, NREC, NSEG,
                         NWORK,
@@ -74,7 +75,7 @@ class Machine:
         # the tick loop's scratch (rig/layout.py WK_*): it allocates nothing itself
         self._wi = np.zeros(6, dtype=np.int64)
         self._work = np.zeros((NWORK, NFB))
-        self._rng = np.random.RandomState(0)    # re-seeded per chunk (rig/loadcell.py)
+        self._rng = np.zeros(1, dtype=np.uint64)   # the noise state, re-seeded per chunk
         fx = config.fixtures[fixture]
         self.lcp, self.lcx, self.lcg = loadcell_arrays(config.lc_offset, config.lc_noise,
                                                        config.crosstalk, fx.mass_kg, fx.com_m,
@@ -201,8 +202,7 @@ class Machine:
             seg[SEG_TAU0] = done * self.clock.tick_s * self.clock.speedup
             seg[SEG_MAXTICKS] = min(chunk, n - done)
             seg[SEG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
-            noise = noise_draws(int(seg[SEG_SEED]), int(seg[SEG_MAXTICKS]), seg[SEG_NOISE] != 0.0,
-                                self._rng)
+            noise = noise_stream(int(seg[SEG_SEED]), seg[SEG_NOISE] != 0.0, self._rng)
             ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
                                               wn, self.lcp, self.lcx, self.lcg, mon, kernel.kind,
                                               kernel.par, kernel.state, self.wspec, rec[done:],

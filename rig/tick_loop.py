@@ -95,8 +95,8 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
     """Run ticks until the segment ends or an event; returns (ticks, exit code, detail).
 
     (kind, spar, sstate) is the specimen's kernel handle; wspec (6) its last wrench;
-    `noise` the load cell's standard-normal draws, one row per tick (at least
-    SEG_MAXTICKS rows; none when the cell is noise-free: rig/loadcell.noise_draws);
+    `noise` the load cell's noise generator state (rig/noise.py, advanced: six normals
+    a tick; empty when the cell is noise-free);
     `wi` (6, int64) and `work` (NWORK, NFB) the loop's scratch (overwritten)."""
     dt = seg[SEG_DT]
     speed = seg[SEG_SPEEDUP]
@@ -118,7 +118,7 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
         tau = seg[SEG_TAU0] + speed * (i * dt)
         for a in range(6):
             pose[a] = ax[a, AX_X]
-        read_sample(lcp, lcx, lcg, wspec, pose, noise, i, gw, load)
+        read_sample(lcp, lcx, lcg, wspec, pose, noise, gw, load)
         win_end = win > 0 and (i + 1) % win == 0
         for a in range(6):
             rel[a] = encoder(ax, a) - ax[a, AX_REF]

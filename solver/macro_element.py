@@ -52,7 +52,7 @@ from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPAT
                                  P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
                                  P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
                                  S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_A, W_ACT, W_CX, W_CY,
-                                 W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V)
+                                 W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V, W_X)
 
 _SX = np.array(PATCH_SX)
 _SY = np.array(PATCH_SY)
@@ -64,7 +64,7 @@ _PASSES = 2 * NPATCH
 _CORRECT = 1e-6
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def backbone(mpar, m, kappa, po=0):
     """(Q N, dQ/dkappa N/m) of foam m's backbone at plastic settlement kappa (m), whole
     footprint, mixed with the other foam's by chi (parameters from mpar[po])."""
@@ -83,7 +83,7 @@ def backbone(mpar, m, kappa, po=0):
     return q, dq
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elastic_stiffness(mpar, m, po=0):
     """Vertical elastic stiffness (N/m) of the whole footprint on foam m, mixed by chi
     (parameters from mpar[po])."""
@@ -92,7 +92,36 @@ def elastic_stiffness(mpar, m, po=0):
             + chi * mpar[po + FOAM0 + (1 - m) * NFOAM + B_K])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _backbone_floor(mpar, m, kappa, po):
+    """A lower bound (N) of foam m's backbone Q at kappa >= 0 without its exp:
+    1 - exp(-x) >= x / (1 + x)."""
+    q = 0.0
+    chi = mpar[po + P_MIX]
+    for f in range(2):
+        b = FOAM0 + f * NFOAM
+        wgt = 1.0 - chi if f == m else chi
+        x = kappa / mpar[po + b + B_K1]
+        q += wgt * (mpar[po + b + B_Q0] + mpar[po + b + B_Q1] * (x / (1.0 + x))
+                    + mpar[po + b + B_KP] * kappa)
+    return q
+
+
+@njit(cache=True, inline="always")
+def _yield_residual(mpar, po, state, so, j):
+    """Patch j's yield residual R = X - Q / 4 and hardening slope dQ/4 into the W_R and
+    W_DQ entries (from its load W_X and trial settlement W_KAP), its active flag W_ACT
+    (on its surface and loaded); returns R / max(Q, 1 N) when active, else 0."""
+    q, dqj = backbone(mpar, _FOAM[j], state[so + W_KAP + j], po)
+    state[so + W_DQ + j] = dqj
+    state[so + W_R + j] = state[so + W_X + j] - 0.25 * q
+    state[so + W_DQ + j] *= 0.25
+    on = state[so + W_R + j] > _TOL * max(q, 1.0) and state[so + W_V + j] > 0.0
+    state[so + W_ACT + j] = 1.0 if on else 0.0
+    return state[so + W_R + j] / max(q, 1.0) if on else 0.0
+
+
+@njit(cache=True, inline="always")
 def _solve_active(state, so):
     """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting) into the W_DK entries;
     inactive x = 0. A, r and the active flags are the W_A, W_R and W_ACT entries of
@@ -124,7 +153,7 @@ def _solve_active(state, so):
         state[so + W_DK + i] = s / state[so + W_M + i * w + i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _plastic_tilts(state, so):
     syp = 0.0
     sxp = 0.0
@@ -193,18 +222,21 @@ def _wrench(mpar, po, state, so, cp, commit, w):
             state[so + W_V + j] = state[so + W_K + j] * el if el > 0.0 else 0.0
             xj = (state[so + W_V + j] - state[so + W_CY + j] * (kc * syp - dd * hx)
                   - state[so + W_CX + j] * (kc * sxp + dd * hy))
-            q, dqj = backbone(mpar, _FOAM[j], state[so + W_KAP + j], po)
-            state[so + W_DQ + j] = dqj
-            state[so + W_R + j] = xj - 0.25 * q
-            state[so + W_DQ + j] *= 0.25
-            on = state[so + W_R + j] > _TOL * max(q, 1.0) and state[so + W_V + j] > 0.0
-            state[so + W_ACT + j] = 1.0 if on else 0.0
-            if on:
-                worst = max(worst, state[so + W_R + j] / max(q, 1.0))
+            state[so + W_X + j] = xj
+            # below the backbone's floor the patch is off its surface whatever Q is:
+            # its exp waits until a flow solve needs the patch's residual
+            if it == 0 and xj <= 0.25 * _backbone_floor(mpar, _FOAM[j], state[so + W_KAP + j],
+                                                        po):
+                state[so + W_ACT + j] = -1.0
+                continue
+            worst = max(worst, _yield_residual(mpar, po, state, so, j))
         # the corrector pass only when the linearised hardening left more than a
         # millionth of the load off the surface (the next tick starts from it anyway)
         if worst == 0.0 or (it > 0 and worst < _CORRECT):
             break
+        for j in range(n):
+            if state[so + W_ACT + j] < -0.5:
+                _yield_residual(mpar, po, state, so, j)
         for a in range(n):
             for b in range(n):
                 state[so + W_A + a * n + b] = g * (

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from rig.loadcell import arrays, auto_zero, read
+from rig.noise import stream
 
 MG = 0.5 * 9.80665                      # N, standard gravity
 COM = (0.01, -0.02, 0.03)
@@ -28,7 +29,7 @@ def cell(compensate):
 
 def reading(lc, pose):
     out, gw = np.zeros(6), np.zeros(6)
-    read(*lc, np.zeros(6), pose, False, gw, out)
+    read(*lc, np.zeros(6), pose, stream(0, False), gw, out)
     return out
 
 
@@ -54,5 +55,5 @@ def test_the_specimen_load_adds_on_top_of_the_weight():
     auto_zero(*lc, np.zeros(6), UPRIGHT)
     w = np.array([1.0, -2.0, 300.0, 0.1, -0.2, 0.05])
     out, gw = np.zeros(6), np.zeros(6)
-    read(*lc, w, TILT, False, gw, out)
+    read(*lc, w, TILT, stream(0, False), gw, out)
     assert out == pytest.approx(w + EXPECTED, rel=1e-12)

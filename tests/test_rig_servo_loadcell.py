@@ -4,11 +4,14 @@ import math
 import numpy as np
 import pytest
 
-from numba import njit
-
-from rig.loadcell import GRAVITY_M_S2, arrays, auto_zero, noise_draws, read, read_sample
+from rig.loadcell import GRAVITY_M_S2, arrays, auto_zero, read
+from rig.noise import normals, stream
 from rig.servo import (AX_AMAX, AX_ENC, AX_U, AX_V, AX_VMAX, AX_WN, AX_X, AX_ZETA, NAX,
                        encoder, servo_step)
+
+
+#: a noise-free cell's generator state: none
+QUIET = stream(0, False)
 
 
 def axis(wn=2 * math.pi * 20, zeta=0.7, vmax=1.0, amax=1e3):
@@ -56,50 +59,60 @@ def test_auto_zero_noise_and_gravity_compensation():
     for comp in (True, False):
         lcp, lcx, lcg = arrays(offset, noise, None, m, com, comp)
         auto_zero(lcp, lcx, lcg, np.zeros(6), np.zeros(6))
-        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), False, gw, out)
+        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), QUIET, gw, out)
         assert out == pytest.approx(np.zeros(6), abs=1e-12)
         tilt = np.array([0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
-        read(lcp, lcx, lcg, np.zeros(6), tilt, False, gw, out)
+        read(lcp, lcx, lcg, np.zeros(6), tilt, QUIET, gw, out)
         # FE tilt 0.1 rad: the weight shows as Fx = m g ry unless compensated
         assert out[0] == pytest.approx(0.0 if comp else m * GRAVITY_M_S2 * 0.1, abs=1e-9)
     samples = np.empty((20000, 6))
+    rng = stream(7, True)
     for i in range(len(samples)):
-        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, out)
+        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), rng, gw, out)
         samples[i] = out
     # 20000 samples: the sample sd scatters by 1 / sqrt(2 n) = 0.5 %; 3 % is 6 sigma
     assert samples.std(axis=0) == pytest.approx(noise, rel=0.03)
 
 
-@njit
-def _seeded_reads(seed, lcp, lcx, lcg, n, out):
-    np.random.seed(seed)
-    gw, one = np.zeros(6), np.zeros(6)
-    for k in range(n):
-        read(lcp, lcx, lcg, np.zeros(6), np.zeros(6), True, gw, one)
-        out[k] = one
-
-
-def test_pre_drawn_noise_is_the_stream_the_tick_loop_drew_itself():
-    """The tick loop reads the cell with a chunk's draws made in numpy before it starts
-    (rig/machine.py); they must be the very numbers numba's seeded generator gave the
-    loop when it drew per channel per tick, so records did not change: exact equality."""
-    lcp, lcx, lcg = arrays(np.array([1.0, -2.0, 3.0, 0.01, 0.02, -0.03]),
-                           np.array([0.15, 0.15, 0.3, 0.004, 0.004, 0.002]), None, 0.5,
-                           (0.0, 0.0, 0.03), True)
-    n, seed = 500, 20240611
-    inline = np.empty((n, 6))
-    _seeded_reads(seed, lcp, lcx, lcg, n, inline)
-    z = noise_draws(seed, n, True)
-    pre, gw = np.empty((n, 6)), np.zeros(6)
-    for k in range(n):
-        read_sample(lcp, lcx, lcg, np.zeros(6), np.zeros(6), z, k, gw, pre[k])
-    assert np.array_equal(inline, pre)
-    assert noise_draws(seed, n, False).shape == (0, 6)
-    # a kept generator re-seeded per chunk: the same stream, even after an odd number
-    # of draws left a cached second normal in it
-    rng = np.random.RandomState(1)
-    rng.standard_normal(7)
-    assert np.array_equal(noise_draws(seed, n, True, rng), z)
+def test_the_noise_is_standard_normal_white_and_seeded():
+    """rig/noise.py, the cell's noise model: standard normal draws (the cell scales
+    them by noise_sd), uncorrelated from one reading to the next (a flat spectrum),
+    the same stream from the same seed. n = 400 000 draws: the mean scatters by
+    1 / sqrt(n) = 0.0016, the sd by 1 / sqrt(2 n) = 0.0011, a lag's correlation by
+    0.0016; the bounds are 5 of those. The two-sided tail past 3 sd is 0.27 %, with a
+    binomial scatter of 0.008 %; past 4 sd 6.3e-5 (25 draws): the ziggurat's tail
+    method must give them (a ziggurat without it would give none past 3.44)."""
+    from math import erfc, sqrt
+    n = 400_000
+    z = np.empty(n)
+    normals(stream(20240611, True), n, z)
+    again = np.empty(n)
+    normals(stream(20240611, True), n, again)
+    assert np.array_equal(z, again)
+    other = np.empty(1000)
+    normals(stream(20240612, True), 1000, other)
+    assert not np.array_equal(z[:1000], other)
+    assert abs(z.mean()) < 5 * 0.0016
+    assert z.std() == pytest.approx(1.0, abs=5 * 0.0011)
+    for lag in (1, 2, 3, 6, 7, 100):            # 6: the channel stride of the tick loop
+        assert abs(np.corrcoef(z[:-lag], z[lag:])[0, 1]) < 5 * 0.0016
+    p3 = erfc(3 / sqrt(2))
+    assert (np.abs(z) > 3).mean() == pytest.approx(p3, abs=5 * sqrt(p3 / n))
+    assert (np.abs(z) > 4).sum() >= 5
+    # the distribution itself: the largest gap between the sample's and the normal's
+    # cumulative distribution (Kolmogorov-Smirnov); 1.95 / sqrt(n) is its 0.1 % level
+    from scipy.stats import norm
+    zs = np.sort(z)
+    cdf = norm.cdf(zs)
+    gap = max(np.max(np.arange(1, n + 1) / n - cdf), np.max(cdf - np.arange(n) / n))
+    assert gap < 1.95 / sqrt(n)
+    # a power spectrum of the stream in 64 bands: flat within its scatter (white)
+    seg = z[: (n // 1024) * 1024].reshape(-1, 1024)
+    psd = (np.abs(np.fft.rfft(seg, axis=1)) ** 2).mean(axis=0)[1:-1] / 1024
+    bands = psd[: 64 * (len(psd) // 64)].reshape(64, -1).mean(axis=1)
+    # each band averages 390 segments x 8 bins of chi-square(2) / 2: scatter 1.8 %
+    assert np.max(np.abs(bands - 1.0)) < 5 * 0.018
+    assert stream(1, False).shape == (0,)
 
 
 def test_crosstalk_matrix_mixes_the_channels():
@@ -107,7 +120,7 @@ def test_crosstalk_matrix_mixes_the_channels():
     C[0, 2] = 0.01                                     # 1 % of Fz leaks into Fx
     lcp, lcx, lcg = arrays(np.zeros(6), np.zeros(6), C, 0.0, (0.0, 0.0, 0.0), False)
     out, gw = np.zeros(6), np.zeros(6)
-    read(lcp, lcx, lcg, np.array([0.0, 0.0, 1000.0, 0.0, 0.0, 0.0]), np.zeros(6), False, gw, out)
+    read(lcp, lcx, lcg, np.array([0.0, 0.0, 1000.0, 0.0, 0.0, 0.0]), np.zeros(6), QUIET, gw, out)
     assert out[0] == pytest.approx(10.0) and out[2] == pytest.approx(1000.0)
 
 

@@ -202,3 +202,20 @@ def test_calibration_file_non_finite_or_out_of_range(tmp_path, text, field):
     with pytest.raises(SpecimenError) as exc:
         load_params("CF-Issa", p)
     assert exc.value.field == field and "finite" in exc.value.allowed
+
+
+@pytest.mark.parametrize("material", ["CF-Issa", "CF-Schulze"])
+def test_the_backbone_floor_never_exceeds_the_backbone(material):
+    """The kernel skips a patch's exp when its load is below `_backbone_floor` (its
+    yield cannot be reached there): the floor must lie at or below Q at every plastic
+    settlement, for each foam of both shipped sets, and within 30 % of it near kappa
+    = 0 and far past K1 (x / (1 + x) against 1 - exp(-x)), so that it does skip."""
+    from solver.macro_element import _backbone_floor, load_params
+    mpar = load_params(material).packed()
+    for m in (0, 1):
+        for kappa in np.concatenate([[0.0], np.geomspace(1e-9, 0.02, 400)]):
+            q, _ = backbone(mpar, m, kappa)
+            lo = _backbone_floor(mpar, m, kappa, 0)
+            assert lo <= q * (1 + 1e-15)
+            if kappa < 1e-6 or kappa > 0.01:
+                assert lo >= 0.7 * q
