@@ -42,3 +42,36 @@ def read_toml(path, error: type[ConfigError], field: str) -> dict:
         raise error(field, str(p), f"a readable TOML file ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(field, str(p), f"valid TOML ({exc})") from None
+
+
+_SHIPPED: dict = {}
+
+
+def read_shipped_toml(package: str, name: str) -> dict:
+    """A TOML file shipped in `package`, parsed once per process while the file is
+    unchanged (its modification time and size), returned as a fresh copy the caller
+    may change. Why: every run loads the rig, gain and calibration files, and tomllib
+    (pure Python) took about 6 ms a run parsing them (3 % of a fast SOP run)."""
+    import tomllib
+    from importlib import resources
+    src = resources.files(package).joinpath(name)
+    try:
+        st = src.stat()
+        key = (package, name, st.st_mtime_ns, st.st_size)
+    except (AttributeError, OSError):      # not a plain file (a zipped install)
+        return tomllib.loads(src.read_text())
+    hit = _SHIPPED.get((package, name))
+    if hit is None or hit[0] != key:
+        hit = (key, tomllib.loads(src.read_text()))
+        _SHIPPED[(package, name)] = hit
+    return _copy_tables(hit[1])
+
+
+def _copy_tables(v):
+    """A copy of parsed TOML: its tables and arrays new, its values (numbers, strings,
+    dates: immutable) shared; half of what copy.deepcopy costs."""
+    if isinstance(v, dict):
+        return {k: _copy_tables(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_copy_tables(x) for x in v]
+    return v

@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from controllers.errors import ConfigError, read_toml
+from controllers.errors import ConfigError, read_shipped_toml, read_toml
 
 AXIS_ORDER = ("AP", "ML", "SI", "AA", "FE", "IE")
 MODE_ORDER = ("displacement", "force")
@@ -127,8 +125,7 @@ def load(path: str | Path | None = None) -> GainSet:
     A file may set only some axes (whole [mode.AXIS] tables); the others are taken
     from the shipped set."""
     if path is None:
-        text = resources.files("controllers").joinpath(SHIPPED_FILE).read_text()
-        return from_dict(tomllib.loads(text), SHIPPED, "shipped")
+        return from_dict(read_shipped_toml("controllers", SHIPPED_FILE), SHIPPED, "shipped")
     p = Path(path)
     return from_dict(read_toml(p, GainError, "gains"), p.stem, str(p), base=load(None))
 

@@ -37,6 +37,7 @@ through the same registry.
 from __future__ import annotations
 
 import contextlib
+import functools
 import platform
 import signal
 import threading
@@ -470,6 +471,13 @@ def interrupt_on_signals(engine: RunEngine, signals=(signal.SIGINT, signal.SIGTE
 
 
 def _versions() -> dict:
+    """The software versions a run file records (a fresh dict; looked up once a process:
+    reading the installed package's metadata took about 3 ms a run)."""
+    return dict(_versions_once())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions_once() -> dict:
     import h5py
     import numba
     import scipy

@@ -7,14 +7,12 @@ are RigError (field, value, allowed).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from controllers.errors import read_toml
+from controllers.errors import read_shipped_toml, read_toml
 from rig.axes import AXES, ROTATIONAL
 from rig.errors import RigError
 
@@ -125,7 +123,7 @@ def _merge(base: dict, extra: dict) -> None:
 
 
 def load_config(path: str | Path | None = None, overrides: dict | None = None) -> RigConfig:
-    t = tomllib.loads(resources.files("rig").joinpath("rig.toml").read_text())
+    t = read_shipped_toml("rig", "rig.toml")
     if path is not None:
         _merge(t, read_toml(path, RigError, "rig config"))
     if overrides:

@@ -432,6 +432,11 @@ def params_from_tables(t: dict, material: str | None = None, source: str = "") -
                        dict(t.get("residual", {})), source)
 
 
+#: Validated shipped calibrations (frozen), by material and file modification time and
+#: size: each run loads its set, and parsing the TOML was a few percent of a fast run.
+_SHIPPED_PARAMS: dict = {}
+
+
 def shipped_path(material: str):
     return resources.files("solver").joinpath(f"macro_{material}.toml")
 
@@ -444,7 +449,12 @@ def load_params(material: str = "CF-Issa", path: str | Path | None = None) -> Ma
         if not src.is_file():
             raise SpecimenError("material", material, "a family with a shipped calibration: "
                                 + " | ".join(shipped_materials()), "macro-element")
-        return params_from_tables(tomllib.loads(src.read_text()), material, str(src.name))
+        st = src.stat()         # installed packages are directories (pip unpacks wheels)
+        key = (material, st.st_mtime_ns, st.st_size)
+        if key not in _SHIPPED_PARAMS:
+            _SHIPPED_PARAMS[key] = params_from_tables(tomllib.loads(src.read_text()), material,
+                                                      str(src.name))
+        return _SHIPPED_PARAMS[key]
     return params_from_tables(read_toml(path, "calibration file", SpecimenError), material,
                               str(path))
 
