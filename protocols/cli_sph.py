@@ -36,11 +36,21 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the marrow draw (default: 0)")
     p.add_argument("--resolution", type=int, default=8,
                    help="particles per 10 mm edge of the 10 x 10 x 20 mm prism (default: 8)")
+    p.add_argument("--pacing", choices=["energy", "fixed"], default="energy",
+                   help="indenter pace: 'energy' slows down whenever the kinetic / internal "
+                        "energy ratio rises above --ke-target (never faster than 'fixed'); "
+                        "'fixed' keeps 0.002 of the P-wave speed (default: energy)")
+    p.add_argument("--ke-target", type=float, default=None, metavar="R",
+                   help="kinetic / internal energy ratio the energy pacing keeps under, in "
+                        "(0, 0.05] (default: 0.03)")
     p.add_argument("--out", default=None, metavar="FILE.h5",
                    help="HDF5 file for histories and snapshots (default: none)")
-    p.add_argument("--vtk", default=None, metavar="DIR", help="folder for .vtu snapshots")
+    p.add_argument("--vtk", default=None, metavar="DIR",
+                   help="folder for .vtu snapshots: every tenth sample, the final state, and "
+                        "the fields at 0, 6 and 10 mm (indent_depth_NNmm.vtu, indent_depths.pvd)")
     p.add_argument("--plot", default=None, metavar="FILE.png",
-                   help="figure of the final von Mises cross-section (default: none)")
+                   help="cross-section figure of density and plastic strain at 0, 6 and 10 mm "
+                        "(default: none)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     p.add_argument("--yes", action="store_true",
                    help=f"run even when the estimated wall time exceeds "
@@ -117,6 +127,16 @@ def _indent(args) -> int:
                             "[0, 1) (the share of marrow particles; 1 would leave no bone)")
     if args.seed < 0:
         raise SPHInputError("--seed", args.seed, "an integer >= 0")
+    from solver.sph.pacing import FIXED, KE_TARGET, KE_TARGET_RANGE, Pacing
+    if args.ke_target is not None and args.pacing != "energy":
+        raise SPHInputError("--ke-target", args.ke_target,
+                            "only with --pacing energy (the fixed pace has no target)")
+    target = KE_TARGET if args.ke_target is None else args.ke_target
+    if not (KE_TARGET_RANGE[0] < target <= KE_TARGET_RANGE[1]):     # also refuses NaN
+        raise SPHInputError("--ke-target", args.ke_target,
+                            f"({KE_TARGET_RANGE[0]:g}, {KE_TARGET_RANGE[1]:g}] (a kinetic / "
+                            f"internal energy ratio under the quasi-static bound)")
+    pacing = Pacing(ke_target=target) if args.pacing == "energy" else FIXED
     try:
         resolve(args.material)
     except MaterialError as exc:
@@ -124,7 +144,8 @@ def _indent(args) -> int:
     out = check_file("--out", args.out, args.overwrite, suffixes=(".h5", ".hdf5")) if args.out else None
     plot = check_file("--plot", args.plot, args.overwrite, suffixes=(".png", ".pdf", ".svg")) \
         if args.plot else None
-    vtk = check_folder("--vtk", args.vtk, ["indent_final.vtu"], args.overwrite) if args.vtk else None
+    vtk = check_folder("--vtk", args.vtk, ["indent_final.vtu", output.DEPTH_PVD], args.overwrite) \
+        if args.vtk else None
     est = estimated_indent_wall_s(args.resolution)
     if est > COST_LIMIT_S and not args.yes:
         print(f"vivo-bench: indent at --resolution {args.resolution} "
@@ -153,14 +174,21 @@ def _indent(args) -> int:
         writer = output.H5Writer(prepare(out), {"protocol": "indent", "tip": args.tip,
                                                 "material": args.material,
                                                 "marrow_fraction": args.marrow_fraction,
-                                                "seed": args.seed, "resolution": args.resolution})
+                                                "seed": args.seed, "resolution": args.resolution,
+                                                "pacing": pacing.mode,
+                                                "ke_target": pacing.ke_target
+                                                if pacing.mode == "energy" else float("nan")})
     try:
         r = drivers.indent(args.tip, args.material, args.marrow_fraction, args.seed,
-                           args.resolution, on_sample=on_sample)
+                           args.resolution, on_sample=on_sample, pacing=pacing)
         bar.close()
         if writer is not None:
             writer.history(r.history.arrays())
+            writer.history({"pace_factor": r.pacing["factor"],
+                            "pace_factor_time_s": r.pacing["factor_time_s"]})
+            writer.f.attrs["pace_min_factor_used"] = r.pacing["min_factor_used"]
             writer.snapshot(r.sim)
+            writer.depth_snapshots(r.snapshots)
     except SimulationError as err:
         bar.close("failed")
         if writer is not None:
@@ -172,15 +200,21 @@ def _indent(args) -> int:
             writer.close()
     if vtk is not None:
         output.write_vtu(vtk / "indent_final.vtu", r.sim)
+        output.write_depth_vtus(vtk, r.snapshots)
     if plot is not None:
-        output.plot_section(r.sim, "von_mises", prepare(plot), bodies=r.sim.bodies)
+        output.plot_depth_sections(r.snapshots, prepare(plot),
+                                   title=f"{args.tip} tip, {args.material}, marrow "
+                                         f"{args.marrow_fraction:g}, {args.resolution} per 10 mm: "
+                                         f"section y = 0")
     h = r.history
     quasi = r.max_ke_ratio <= QUASI_STATIC_KE_RATIO
     res = {"depth_mm": [d * 1e3 for d in h.depth_m], "force_n": list(h.force_n),
            "peak_force_n": r.peak_force_n, "particles": r.sim.p.n, "wall_s": r.wall_s,
            "max_ke_ratio": r.max_ke_ratio, "quasi_static": quasi,
            "momentum_form": r.sim.num.momentum_form,
-           "ke_ratio_limit": QUASI_STATIC_KE_RATIO, "increments": r.increments}
+           "ke_ratio_limit": QUASI_STATIC_KE_RATIO, "increments": r.increments,
+           "pacing": {k: v for k, v in r.pacing.items() if k not in ("factor", "factor_time_s")},
+           "snapshot_depths_mm": [sn.depth_m * 1e3 for sn in r.snapshots]}
     if not quasi:
         print(f"vivo-bench: warning: not quasi-static: the kinetic / internal energy ratio "
               f"reached {r.max_ke_ratio:.3g} (> {QUASI_STATIC_KE_RATIO:g}); inertia carries "
@@ -189,8 +223,10 @@ def _indent(args) -> int:
         print(json.dumps(res))
     else:
         print(f"{args.tip} indent, {res['particles']} particles: peak {res['peak_force_n']:.1f} N, "
-              f"max KE/IE {res['max_ke_ratio']:.3g}, {res['wall_s']:.1f} s")
+              f"max KE/IE {res['max_ke_ratio']:.3g}, {pacing.mode} pacing (slowest "
+              f"{r.pacing['min_factor_used']:.3g} x the fixed pace), {res['wall_s']:.1f} s")
         for inc in r.increments:
             print(f"  {inc['depth_mm']:5.1f} mm: loading {inc['ramp_force_n']:8.1f} N, "
-                  f"end of hold {inc['hold_force_n']:8.1f} N")
+                  f"end of hold {inc['hold_force_n']:8.1f} N, KE/IE <= "
+                  f"{inc.get('max_ke_ratio', float('nan')):.3g}, ramp {inc['ramp_s'] * 1e3:.2f} ms")
     return 0

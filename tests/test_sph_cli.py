@@ -31,7 +31,10 @@ def test_indent_json_and_outputs(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"depth_mm", "force_n", "peak_force_n", "particles", "wall_s",
                         "max_ke_ratio", "quasi_static", "ke_ratio_limit", "momentum_form",
-                        "increments"}
+                        "increments", "pacing", "snapshot_depths_mm"}
+    assert out["pacing"]["mode"] == "energy" and out["pacing"]["ke_target"] == 0.03
+    assert 0.0 < out["pacing"]["min_factor_used"] <= 1.0
+    assert all(0.0 <= inc["max_ke_ratio"] <= out["max_ke_ratio"] for inc in out["increments"])
     assert out["momentum_form"] == "mass"          # one material: the default form
     assert out["quasi_static"] == (out["max_ke_ratio"] <= out["ke_ratio_limit"])
     # the chapter-3 staircase: five 2 mm increments, each with its loading and hold force
@@ -44,8 +47,30 @@ def test_indent_json_and_outputs(tmp_path, capsys):
         assert f["history/force_n"].shape[0] == len(out["force_n"])
         snap = f["snapshots"][sorted(f["snapshots"])[-1]]
         assert snap["von_mises"].shape == (out["particles"],)
+        # the fields at 0, 6 and 10 mm, with their depth and units
+        assert out["snapshot_depths_mm"] == pytest.approx([0.0, 6.0, 10.0])
+        depth = f["depth_snapshots"]
+        assert sorted(depth) == ["00mm", "06mm", "10mm"]
+        for name, mm in (("00mm", 0.0), ("06mm", 6.0), ("10mm", 10.0)):
+            assert depth[name].attrs["depth_mm"] == pytest.approx(mm)
+            assert depth[name]["density"].attrs["units"] == "kg/m^3"
+            assert depth[name]["plastic_strain"].attrs["units"] == "-"
+        assert (depth["00mm/plastic_strain"][...] == 0).all()        # nothing pressed yet
+        assert depth["10mm/plastic_strain"][...].max() > 0.05
+        assert f["history/pace_factor"].shape[0] == len(out["force_n"])
     root = ET.parse(vtk / "indent_final.vtu").getroot()
     assert root.find(".//Piece").get("NumberOfPoints") == str(out["particles"])
+    for name, mm in (("00mm", 0.0), ("06mm", 6.0), ("10mm", 10.0)):
+        path = vtk / f"indent_depth_{name}.vtu"
+        text = path.read_text()
+        assert "density kg/m^3" in text and "plastic_strain -" in text
+        grid = ET.parse(path).getroot()
+        got = {a.get("Name"): float(a.text) for a in grid.find(".//FieldData")}
+        assert got["depth_mm"] == pytest.approx(mm) and got["depth_m"] == pytest.approx(mm / 1e3)
+        names = {a.get("Name") for a in grid.find(".//PointData")}
+        assert {"density", "plastic_strain"} <= names
+    pvd = ET.parse(vtk / "indent_depths.pvd").getroot()
+    assert [float(d.get("timestep")) for d in pvd.iter("DataSet")] == [0.0, 6.0, 10.0]
     assert png.stat().st_size > 1000
 
 

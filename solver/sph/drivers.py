@@ -11,7 +11,9 @@ Quasi-static pacing: the loading speed is a fraction of the specimen's effective
 P-wave speed (Voigt average of its particles' moduli and densities) and the
 particles are damped at `damping_ratio` of critical for the specimen's lowest
 mode; both are documented defaults (numbers below), and the kinetic/internal
-energy ratio is reported so a run can be checked.
+energy ratio is reported so a run can be checked. The indentation's pace is at most
+that speed: by default (solver/sph/pacing.py) it slows down whenever the ratio rises
+above a target.
 """
 from __future__ import annotations
 
@@ -29,6 +31,8 @@ from .errors import SimulationError, SPHInputError
 from .geometry import Model, check_positive, foam_sandwich, indentation_prism
 from .integrator import Simulation
 from .numerics import Numerics
+from .output import DepthSnapshot
+from .pacing import PacedStaircase, Pacing
 
 #: Indenter speed over the specimen's effective P-wave speed. 0.002 keeps the
 #: confined-compression check within 2.4 % of the single-element curve.
@@ -56,21 +60,6 @@ def quasi_static_damping(model: Model, damping_ratio: float) -> float:
     omega = pi c / (2 H), H the specimen height."""
     height = float(model.hi[2] - model.lo[2])
     return damping_ratio * math.pi * effective_wave_speed(model) / (2.0 * height)
-
-
-def staircase(step: float, total: float, ramp_time: float, hold_time: float) -> Callable:
-    """Depth(t) (m): ramps of `step` over `ramp_time`, each held `hold_time`, to `total`."""
-    n = int(round(total / step))
-    period = ramp_time + hold_time
-
-    def depth(t: float) -> float:
-        k = min(int(t // period), n)
-        if k >= n:
-            return total
-        local = t - k * period
-        return step * (k + min(local / ramp_time, 1.0))
-
-    return depth
 
 
 @dataclass
@@ -106,6 +95,10 @@ class RunResult:
     wall_s: float
     max_ke_ratio: float
     increments: list = field(default_factory=list)
+    #: indentation only: the pacing used and its pace history (see `indent`)
+    pacing: dict | None = None
+    #: indentation only: field snapshots at the asked depths (output.DepthSnapshot)
+    snapshots: list = field(default_factory=list)
 
     @property
     def peak_force_n(self) -> float:
@@ -117,36 +110,57 @@ RAMP_END_SHARE = 0.25
 
 
 def increment_forces(hist: History, depth_step: float, ramp_time: float,
-                     hold_time: float) -> list[dict]:
+                     hold_time: float, windows: list | None = None,
+                     from_depth: float = 0.0) -> list[dict]:
     """Per staircase increment: depth (mm), the loading force (N, mean over the last
-    RAMP_END_SHARE of the ramp) and the force at the end of the hold (N).
+    RAMP_END_SHARE of the ramp), the force at the end of the hold (N) and the largest
+    kinetic / internal energy ratio (-) over the increment (samples from `from_depth`, m).
 
-    The two differ by the rate-dependent part of the response (artificial viscosity
-    in the shear zone round the indenter, damping): the hold force is the closer to
-    quasi-static, the ramp force is what a fast test machine would read."""
+    windows: per increment [ramp start, ramp end, hold end] solver times (s), as a paced
+    staircase records them (solver/sph/pacing.py); by default the fixed staircase's,
+    ramps of ramp_time each followed by a hold of hold_time.
+
+    The two forces differ by the rate-dependent part of the response (artificial
+    viscosity in the shear zone round the indenter, damping): the hold force is the
+    closer to quasi-static, the ramp force is what a fast test machine would read."""
     t = np.asarray(hist.time_s)
     f = np.asarray(hist.force_n)
-    period = ramp_time + hold_time
+    if windows is None:
+        period = ramp_time + hold_time
+        n = int(round(t[-1] / period)) if t.size else 0
+        windows = [[k * period, k * period + ramp_time, (k + 1) * period] for k in range(n)]
+    ke, ie = np.asarray(hist.kinetic_j), np.asarray(hist.internal_j)
+    depth = np.asarray(hist.depth_m)
     out = []
-    n = int(round(t[-1] / period)) if t.size else 0
-    for k in range(n):
-        start = k * period
-        load = (t >= start + (1.0 - RAMP_END_SHARE) * ramp_time) & (t <= start + ramp_time)
+    n = len(windows)
+    for k, w in enumerate(windows):
+        if len(w) < 2:
+            break
+        start, end = w[0], w[1]
+        stop = w[2] if len(w) > 2 else math.inf
+        load = (t >= start + (1.0 - RAMP_END_SHARE) * (end - start)) & (t <= end)
         # the hold ends where the next ramp starts; the run's last sample ends the last
-        held = np.flatnonzero(t < start + period) if k < n - 1 else np.arange(t.size)
+        held = np.flatnonzero(t < stop) if k < n - 1 else np.arange(t.size)
         if not load.any() or held.size == 0:
             break
-        out.append({"depth_mm": (k + 1) * depth_step * 1e3, "ramp_force_n": float(f[load].mean()),
-                    "hold_force_n": float(f[held[-1]])})
+        row = {"depth_mm": (k + 1) * depth_step * 1e3, "ramp_force_n": float(f[load].mean()),
+               "hold_force_n": float(f[held[-1]]), "ramp_s": end - start}
+        inside = (t >= start) & (t <= stop)
+        if ke.size == t.size and depth.size == t.size:
+            sel = inside & (depth >= from_depth) & (ie > 0.0)
+            row["max_ke_ratio"] = float(np.max(ke[sel] / ie[sel])) if sel.any() else 0.0
+        out.append(row)
     return out
 
 
-def _drive(sim: Simulation, hist: History, until: float, every: int, sample, on_sample) -> float:
-    """Run to time `until` (s), sampling every `every` steps; returns the wall time (s).
+def _drive(sim: Simulation, hist: History, until, every: int, sample, on_sample) -> float:
+    """Run to time `until` (s), or until `until()` is true (a callable, asked after each
+    sample), sampling every `every` steps; returns the wall time (s).
     A SimulationError carries the history so far as `.history`."""
+    finished = until if callable(until) else (lambda: sim.t >= until)
     t0 = time.perf_counter()
     try:
-        while sim.t < until:
+        while not finished():
             sim.run(every)
             sample()
             if on_sample is not None:
@@ -173,18 +187,33 @@ def indentation_numerics(marrow_fraction: float, numerics: Numerics | None = Non
     return Numerics.from_defaults()
 
 
+#: Depths (m) at which `indent` keeps the fields: the study's figure (0, 6 and 10 mm).
+SNAPSHOT_DEPTHS = (0.0, 6e-3, 10e-3)
+
+
 def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: float = 0.0,
            seed: int = 0, resolution: int = 12, depth_step: float = 2e-3,
            max_depth: float = 10e-3, friction: float = 0.15, speed_fraction: float = SPEED_FRACTION,
            damping_ratio: float = DAMPING_RATIO, hold_fraction: float = HOLD_FRACTION,
            samples_per_step: int = 40, on_sample: Callable | None = None,
-           numerics: Numerics | None = None) -> RunResult:
+           numerics: Numerics | None = None, pacing: Pacing | None = None,
+           snapshot_depths=None) -> RunResult:
     """Run the chapter-3 indentation protocol; depths in m, forces in N; `numerics`
     replaces the solver defaults (benchmarks/indent_hold.py varies the viscosity).
     A marrow mix (marrow_fraction > 0) runs with the volume momentum form unless
     `numerics` says otherwise: under the mass form the mix (marrow 1000 kg/m^3, bone
     about 300) has a mode that grows from round-off at rest (defaults.toml
-    `momentum_form`, benchmarks/marrow_rest.py). The form used is sim.num.momentum_form."""
+    `momentum_form`, benchmarks/marrow_rest.py). The form used is sim.num.momentum_form.
+
+    pacing (solver/sph/pacing.py; default: energy pacing at its default target): the
+    indenter moves at `speed_fraction` of the P-wave speed or slower, slowing down when
+    the kinetic / internal energy ratio rises above the target; pacing.FIXED is the
+    fixed pace. Holds last hold_fraction of the unslowed ramp. The result's `pacing`
+    holds the options, the smallest factor and the factor history; each increment its
+    ramp's duration (s) and largest energy ratio.
+    snapshot_depths (m, increasing, within max_depth; default SNAPSHOT_DEPTHS down to
+    max_depth): the fields are kept (result's `snapshots`) when the indenter first
+    reaches each depth (0: before the first step)."""
     if tip not in TIPS:
         raise SPHInputError("tip", tip, " | ".join(TIPS))
     depth_step = check_positive("depth_step", depth_step, "m")
@@ -192,24 +221,46 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
     if max_depth > 15e-3 or abs(max_depth / depth_step - round(max_depth / depth_step)) > 1e-9:
         raise SPHInputError("max_depth", max_depth, "a multiple of depth_step, <= 0.015 m")
     check_positive("speed_fraction", speed_fraction, "(of the P-wave speed)")
+    pacing = Pacing() if pacing is None else pacing
+    if snapshot_depths is None:
+        snapshot_depths = [d for d in SNAPSHOT_DEPTHS if d <= max_depth + 1e-12]
+    wanted = [float(d) for d in snapshot_depths]
+    if any(not (0.0 <= d <= max_depth) for d in wanted) or wanted != sorted(set(wanted)):
+        raise SPHInputError("snapshot_depths", snapshot_depths,
+                            f"increasing depths in [0, max_depth = {max_depth:g}] m")
     model = indentation_prism(resolution, material, marrow_fraction, seed, friction=friction)
     speed = speed_fraction * effective_wave_speed(model)
     ramp = depth_step / speed
-    depth = staircase(depth_step, max_depth, ramp, hold_fraction * ramp)
+    from_depth = KE_RATIO_FROM * depth_step
+    stair = PacedStaircase(depth_step, max_depth, ramp, hold_fraction * ramp, pacing, from_depth)
     make = flat_punch if tip == "flat" else sharp_punch
     body = make((0.0, 0.0, 0.0), friction=friction,
-                path=lambda t: (np.array([0.0, 0.0, -depth(t)]), np.eye(3)))
+                path=lambda t: (np.array([0.0, 0.0, -stair.depth(t)]), np.eye(3)))
     numerics = indentation_numerics(marrow_fraction, numerics)
     sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
                      domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio),
                      numerics=numerics)
-    total = (max_depth / depth_step) * ramp * (1.0 + hold_fraction)
     every = max(1, int(ramp / sim.dt / samples_per_step))
     hist = History()
-    wall = _drive(sim, hist, total, every,
-                  lambda: hist.record(sim, body, depth(sim.t), body.position), on_sample)
-    return RunResult(hist, sim, wall, _max_ke_ratio(hist, KE_RATIO_FROM * depth_step),
-                     increment_forces(hist, depth_step, ramp, hold_fraction * ramp))
+    snaps = []
+
+    def sample():
+        depth = stair.depth(sim.t)
+        hist.record(sim, body, depth, body.position)
+        stair.update(sim.kinetic_j, sim.internal_j)
+        while len(snaps) < len(wanted) and depth >= wanted[len(snaps)] - 1e-9 * depth_step:
+            snaps.append(DepthSnapshot.of(sim, wanted[len(snaps)], body))
+
+    if wanted and wanted[0] == 0.0:
+        snaps.append(DepthSnapshot.of(sim, 0.0, body))
+    wall = _drive(sim, hist, stair.done, every, sample, on_sample)
+    factors = np.asarray(stair.factors).reshape(-1, 2)
+    paced = {**pacing.as_dict(), "speed_fraction": speed_fraction,
+             "speed_m_per_s": speed, "min_factor_used": float(factors[:, 1].min(initial=1.0)),
+             "factor": factors[:, 1], "factor_time_s": factors[:, 0]}
+    return RunResult(hist, sim, wall, _max_ke_ratio(hist, from_depth),
+                     increment_forces(hist, depth_step, ramp, hold_fraction * ramp,
+                                      stair.windows, from_depth), paced, snaps)
 
 
 def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resolution: int = 16,

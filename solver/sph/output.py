@@ -9,16 +9,23 @@ a readable file; libver ('v110', 'latest') keeps it readable by HDF5 1.10 tools.
 from __future__ import annotations
 
 import base64
+import copy
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from solver.materials.layout import S_EBAR
 
 from .errors import SPHInputError
+from .shapes import shape_sdf
 
 FIELDS = ("position", "velocity", "density", "plastic_strain", "pressure", "von_mises",
           "material_id")
+#: The unit of each field, written next to it (HDF5 attribute "units", VTK comment).
+FIELD_UNITS = {"position": "m", "velocity": "m/s", "density": "kg/m^3", "plastic_strain": "-",
+               "pressure": "Pa", "von_mises": "Pa", "material_id": "-"}
 
 
 def fields(sim) -> dict[str, np.ndarray]:
@@ -32,6 +39,42 @@ def fields(sim) -> dict[str, np.ndarray]:
             "density": p.in_original_order("rho"),
             "plastic_strain": p.in_original_order("state")[:, S_EBAR],
             "pressure": pressure, "von_mises": mises, "material_id": p.in_original_order("mat")}
+
+
+@dataclass
+class DepthSnapshot:
+    """The fields (SI, original particle order) when the indenter first reached
+    `depth_m` (m), at solver time `time_s` (s) and step `step`; the indenter's pose
+    then (`body`, a copy) so a figure can draw its outline."""
+
+    depth_m: float
+    time_s: float
+    step: int
+    fields: dict
+    spacing_m: float
+    body: object = None
+
+    @classmethod
+    def of(cls, sim, depth_m: float, body=None) -> "DepthSnapshot":
+        return cls(float(depth_m), float(sim.t), int(sim.steps), fields(sim),
+                   float(sim.p.dx0.max()), _frozen_body(body))
+
+    @property
+    def tag(self) -> str:
+        """'06mm': the depth in whole mm (fractions as 0p5), for file and group names."""
+        mm = self.depth_m * 1e3
+        return f"{mm:02.0f}mm" if abs(mm - round(mm)) < 1e-6 else f"{mm:05.2f}mm".replace(".", "p")
+
+
+def _frozen_body(body):
+    """A copy of a rigid body at its present pose, for drawing (its path is dropped:
+    it may close over a live clock)."""
+    if body is None:
+        return None
+    b = copy.copy(body)
+    b.position, b.rotation, b.path, b.load = (body.position.copy(), body.rotation.copy(),
+                                              None, None)
+    return b
 
 
 class H5Writer:
@@ -60,8 +103,21 @@ class H5Writer:
         g = self.snaps.create_group(f"{len(self.snaps):05d}")
         g.attrs["time_s"] = sim.t
         g.attrs["step"] = sim.steps
-        for k, v in fields(sim).items():
-            g.create_dataset(k, data=v, compression="gzip", compression_opts=4)
+        _field_datasets(g, fields(sim))
+        self.f.flush()
+
+    def depth_snapshots(self, snaps) -> None:
+        """/depth_snapshots/<NN>mm: the fields at each DepthSnapshot, with its depth (m
+        and mm), solver time (s) and step as attributes."""
+        top = self.f.require_group("depth_snapshots")
+        top.attrs["about"] = "fields when the indenter first reached each depth"
+        for sn in snaps:
+            g = top.create_group(sn.tag)
+            g.attrs["depth_m"] = sn.depth_m
+            g.attrs["depth_mm"] = sn.depth_m * 1e3
+            g.attrs["time_s"] = sn.time_s
+            g.attrs["step"] = sn.step
+            _field_datasets(g, sn.fields)
         self.f.flush()
 
     def close(self) -> None:
@@ -72,6 +128,12 @@ class H5Writer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _field_datasets(group, f: dict) -> None:
+    for k, v in f.items():
+        d = group.create_dataset(k, data=v, compression="gzip", compression_opts=4)
+        d.attrs["units"] = FIELD_UNITS.get(k, "-")
 
 
 def _vtk_array(name: str, data: np.ndarray) -> str:
@@ -91,8 +153,11 @@ def write_vtu(path: str | Path, sim) -> Path:
     return write_vtu_fields(path, fields(sim))
 
 
-def write_vtu_fields(path: str | Path, f: dict[str, np.ndarray]) -> Path:
-    """Particles at f["position"] (m) as VTK vertices, every other array of f as point data."""
+def write_vtu_fields(path: str | Path, f: dict[str, np.ndarray],
+                     field_data: dict[str, float] | None = None) -> Path:
+    """Particles at f["position"] (m) as VTK vertices, every other array of f as point
+    data; `field_data` (name with its unit -> number) as the grid's FieldData. A
+    comment after the XML declaration gives each array's unit (FIELD_UNITS)."""
     path = Path(path)
     if path.suffix != ".vtu":
         raise SPHInputError("vtk path", str(path), "a file name ending in .vtu")
@@ -105,8 +170,15 @@ def write_vtu_fields(path: str | Path, f: dict[str, np.ndarray]) -> Path:
                  + "</DataArray>")
     cells = (_vtk_array("connectivity", np.arange(n)) + _vtk_array("offsets", np.arange(1, n + 1))
              + types_xml)
-    xml = ('<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0" '
+    units = ", ".join(f"{k} {FIELD_UNITS.get(k, '-')}" for k in f)
+    grid_data = "".join(
+        f'<DataArray type="Float64" Name="{k}" NumberOfTuples="1" format="ascii">{float(v)!r}'
+        f'</DataArray>' for k, v in (field_data or {}).items())
+    xml = ('<?xml version="1.0"?>\n'
+           f'<!-- vivo-bench SPH particles; units: {units} -->\n'
+           '<VTKFile type="UnstructuredGrid" version="1.0" '
            'byte_order="LittleEndian" header_type="UInt32"><UnstructuredGrid>'
+           + (f'<FieldData>{grid_data}</FieldData>' if grid_data else '') +
            f'<Piece NumberOfPoints="{n}" NumberOfCells="{n}">'
            f'<PointData>{point_data}</PointData>'
            f'<Points>{_vtk_array("position", f["position"])}</Points>'
@@ -115,52 +187,78 @@ def write_vtu_fields(path: str | Path, f: dict[str, np.ndarray]) -> Path:
     return path
 
 
+#: File names of the depth snapshots in a --vtk folder (tag: DepthSnapshot.tag).
+DEPTH_VTU = "indent_depth_{tag}.vtu"
+DEPTH_PVD = "indent_depths.pvd"
+
+
+def write_depth_vtus(folder: str | Path, snaps) -> list[Path]:
+    """One .vtu per DepthSnapshot (FieldData depth_m, depth_mm, time_s) and a ParaView
+    collection (.pvd) whose "timestep" is the depth in mm, so its slider walks the depths."""
+    folder = Path(folder)
+    paths = [write_vtu_fields(folder / DEPTH_VTU.format(tag=sn.tag), sn.fields,
+                              {"depth_m": sn.depth_m, "depth_mm": sn.depth_m * 1e3,
+                               "time_s": sn.time_s})
+             for sn in snaps]
+    rows = "".join(f'<DataSet timestep="{sn.depth_m * 1e3:g}" part="0" file="{p.name}"/>'
+                   for sn, p in zip(snaps, paths))
+    (folder / DEPTH_PVD).write_text(
+        '<?xml version="1.0"?>\n<!-- timestep: indentation depth (mm) -->\n'
+        f'<VTKFile type="Collection" version="0.1"><Collection>{rows}</Collection></VTKFile>\n')
+    return paths
+
+
 #: Field names in words for figure labels.
 FIELD_LABELS = {"von_mises": "von Mises equivalent stress", "pressure": "pressure",
                 "plastic_strain": "equivalent plastic strain (-)", "density": "density (kg/m^3)"}
 
 
+@njit(cache=True)
+def _sdf_grid(kind, par, rt, pos, xs, zs, plane_y):
+    """Signed distance (m) of a body's shape over the grid xs x zs (m) of the plane y =
+    plane_y, the body at `pos` with world-to-body rotation `rt`."""
+    d = np.empty((zs.size, xs.size))
+    for i in range(zs.size):
+        for j in range(xs.size):
+            wx, wy, wz = xs[j] - pos[0], plane_y - pos[1], zs[i] - pos[2]
+            q0 = rt[0, 0] * wx + rt[0, 1] * wy + rt[0, 2] * wz
+            q1 = rt[1, 0] * wx + rt[1, 1] * wy + rt[1, 2] * wz
+            q2 = rt[2, 0] * wx + rt[2, 1] * wy + rt[2, 2] * wz
+            d[i, j] = shape_sdf(kind, par, q0, q1, q2)[0]
+    return d
+
+
 def _outline(ax, body, plane_y: float, xr, zr, color: str, label: str) -> None:
     """The body's outline in the section y = plane_y: the zero contour of its signed
     distance (solver/sph/shapes.py), so every shape (punch, cone, cage) draws the same way."""
-    from .shapes import shape_sdf
     xs = np.linspace(*xr, 241)
     zs = np.linspace(*zr, 241)
-    d = np.empty((zs.size, xs.size))
-    rt = np.asarray(body.rotation).T
-    for i, z in enumerate(zs):
-        for j, xv in enumerate(xs):
-            q = rt @ (np.array([xv, plane_y, z]) - body.position)
-            d[i, j] = shape_sdf(body.shape, body.par, q[0], q[1], q[2])[0]
+    rt = np.ascontiguousarray(np.asarray(body.rotation, dtype=float).T)
+    d = _sdf_grid(body.shape, body.par, rt, np.asarray(body.position, dtype=float), xs, zs,
+                  float(plane_y))
     if d.min() < 0.0 < d.max():
         cs = ax.contour(xs * 1e3, zs * 1e3, d, levels=[0.0], colors=color, linewidths=1.5)
         ax.plot([], [], color=color, lw=1.5, label=f"{label} outline")
         del cs
 
 
-def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png",
-                 plane_y: float = 0.0, bodies=()) -> Path:
-    """Cross-section y = plane_y (m) of a field, particles within half a spacing of it,
-    drawn in mm with the field in MPa for stresses; body outlines optional."""
-    if field not in FIELDS or field in ("position", "velocity"):
-        raise SPHInputError("field", field, ", ".join(k for k in FIELDS if k not in ("position", "velocity")))
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    f = fields(sim)
+def _section(ax, f: dict, spacing: float, field: str, plane_y: float, bodies=(),
+             norm=None, box=None):
+    """Scatter the particles within half a spacing of y = plane_y (m) on ax, in mm, the
+    field in MPa for stresses; outlines of `bodies`; the view is `box` ((x lo, z lo),
+    (x hi, z hi), m) padded by a quarter, by default the particles'. Returns (mappable,
+    label)."""
     x = f["position"]
-    dx0 = float(sim.p.dx0.max())
-    sel = np.abs(x[:, 1] - plane_y) < 0.5 * dx0
+    sel = np.abs(x[:, 1] - plane_y) < 0.5 * spacing
     vals = f[field][sel]
     label = FIELD_LABELS.get(field, field.replace("_", " "))
     if field in ("pressure", "von_mises"):
         vals = vals / 1e6
         label = f"{label} (MPa)"
-    fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    sc = ax.scatter(x[sel, 0] * 1e3, x[sel, 2] * 1e3, c=vals, s=max(4.0, 400.0 * dx0 * 1e3 / np.sqrt(sel.sum() + 1)),
-                    cmap="viridis", marker="s", label="particles in the section")
-    fig.colorbar(sc, ax=ax, label=label)
-    lo, hi = x[:, [0, 2]].min(axis=0), x[:, [0, 2]].max(axis=0)
+    sc = ax.scatter(x[sel, 0] * 1e3, x[sel, 2] * 1e3, c=vals,
+                    s=max(4.0, 400.0 * spacing * 1e3 / np.sqrt(sel.sum() + 1)),
+                    cmap="viridis", marker="s", label="particles in the section", norm=norm)
+    lo, hi = box if box is not None else (x[:, [0, 2]].min(axis=0), x[:, [0, 2]].max(axis=0))
     pad = 0.25 * float(max(hi - lo))
     for k, b in enumerate(bodies):
         _outline(ax, b, plane_y, (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad),
@@ -170,9 +268,68 @@ def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png"
     ax.set_xlabel("x, across the specimen (mm)")
     ax.set_ylabel("z, height (mm)")
     ax.set_aspect("equal")
+    return sc, label
+
+
+def _check_field(field: str) -> None:
+    if field not in FIELDS or field in ("position", "velocity"):
+        raise SPHInputError("field", field, ", ".join(k for k in FIELDS if k not in ("position", "velocity")))
+
+
+def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png",
+                 plane_y: float = 0.0, bodies=()) -> Path:
+    """Cross-section y = plane_y (m) of a field, particles within half a spacing of it,
+    drawn in mm with the field in MPa for stresses; body outlines optional."""
+    _check_field(field)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    sc, label = _section(ax, fields(sim), float(sim.p.dx0.max()), field, plane_y, bodies)
+    fig.colorbar(sc, ax=ax, label=label)
     ax.legend(loc="upper right", fontsize=7)
     ax.set_title(f"{label}\nsection y = {plane_y * 1e3:.1f} mm at t = {sim.t * 1e3:.3f} ms",
                  fontsize=10)
+    return _save(fig, path)
+
+
+def plot_depth_sections(snaps, path: str | Path, fields_shown=("density", "plastic_strain"),
+                        plane_y: float = 0.0, title: str = "") -> Path:
+    """The study's cross-section figure: one row per field, one panel per DepthSnapshot
+    (the section y = plane_y, m), each row on one colour scale with its unit."""
+    for fld in fields_shown:
+        _check_field(fld)
+    if not snaps:
+        raise SPHInputError("snapshots", "none", "at least one depth snapshot")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import Normalize
+    rows, cols = len(fields_shown), len(snaps)
+    xz = np.concatenate([sn.fields["position"][:, [0, 2]] for sn in snaps])
+    box = (xz.min(axis=0), xz.max(axis=0))             # one view for every panel
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols + 1.2, 4.6 * rows), squeeze=False,
+                             constrained_layout=True)
+    for i, fld in enumerate(fields_shown):
+        allv = np.concatenate([sn.fields[fld] for sn in snaps])
+        norm = Normalize(float(allv.min()), float(allv.max()) if allv.max() > allv.min()
+                         else float(allv.min()) + 1.0)
+        for j, sn in enumerate(snaps):
+            ax = axes[i, j]
+            sc, label = _section(ax, sn.fields, sn.spacing_m, fld, plane_y,
+                                 [sn.body] if sn.body is not None else (), norm, box)
+            ax.set_title(f"{sn.depth_m * 1e3:g} mm indentation", fontsize=10)
+            if j:
+                ax.set_ylabel("")
+            if i == 0 and j == cols - 1 and sn.body is not None:
+                ax.legend(loc="upper right", fontsize=7)
+        fig.colorbar(sc, ax=list(axes[i, :]), label=label, shrink=0.9)
+    fig.suptitle(title or f"section y = {plane_y * 1e3:.1f} mm", fontsize=11)
+    return _save(fig, path)
+
+
+def _save(fig, path) -> Path:
+    import matplotlib.pyplot as plt
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120, bbox_inches="tight")
