@@ -40,6 +40,7 @@ import numpy as np
 
 from solver.sph import drivers
 from solver.sph.numerics import Numerics
+from solver.sph.pacing import FIXED
 
 OUT = Path(__file__).parent / "results"
 
@@ -57,7 +58,8 @@ def run_variant(name: str, tip: str, resolution: int, depth_m: float) -> dict:
     spec = dict(VARIANTS[name])
     num = spec.pop("numerics", None)
     t0 = time.perf_counter()
-    r = drivers.indent(tip, resolution=resolution, max_depth=depth_m,
+    # the fixed pace: this study is about what that pace leaves in a hold
+    r = drivers.indent(tip, resolution=resolution, max_depth=depth_m, pacing=FIXED,
                        numerics=Numerics.from_defaults(**num) if num else None, **spec)
     h = r.history.arrays()
     return {"name": name, "result": r, "wall_s": time.perf_counter() - t0,

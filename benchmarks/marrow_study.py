@@ -167,7 +167,8 @@ def main(argv=None) -> int:
     done = {(r["tip"], float(r["marrow_fraction"]), int(r["resolution"]), int(r["seed"]))
             for r in rows}
     todo = [r for r in indent_runs(cases, resolutions, a.seeds) if r not in done]
-    meta = {"command": cmd, "bone": BONE, "load_average": [], "runs": []}
+    meta = {"command": cmd, "bone": BONE, "load_average": [], "runs": [],
+            "pacing": drivers.Pacing().as_dict()}
     for k, (tip, f, n, seed) in enumerate(todo):
         t0 = time.perf_counter()
         r = drivers.indent(tip, BONE, f, seed, resolution=n)
@@ -184,7 +185,8 @@ def main(argv=None) -> int:
         write_csv(table, cmd, INDENT_UNITS, rows)
         meta["load_average"].append(os.getloadavg()[0])
         meta["runs"].append({"tip": tip, "marrow_fraction": f, "resolution": n, "seed": seed,
-                             "wall_s": wall, "peak_force_n": r.peak_force_n})
+                             "wall_s": wall, "peak_force_n": r.peak_force_n,
+                             "min_pace_factor": r.pacing["min_factor_used"]})
         print(f"[{k + 1}/{len(todo)}] {tip} marrow {f} res {n} seed {seed}: peak "
               f"{r.peak_force_n:.0f} N, {wall:.0f} s", file=sys.stderr, flush=True)
     if rows:
