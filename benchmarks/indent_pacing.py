@@ -34,7 +34,8 @@ from solver.sph.pacing import FIXED, PACINGS, Pacing
 
 OUT = Path(__file__).parent / "results"
 UNITS = ("tip -, resolution per 10 mm, marrow_fraction -, seed -, pacing -, ke_target -, "
-         "depth mm, ramp_force N, hold_force N, increment_max_ke_ratio -, ramp_s s, "
+         "depth mm, ramp_force N, hold_force N, increment_max_ke_ratio -, increment_mean_ke_ratio -, "
+         "ramp_s s, "
          "peak_force N, max_ke_ratio -, min_pace_factor -, sph_steps -, wall s, load_1min -")
 
 
@@ -78,6 +79,7 @@ def main(argv=None) -> int:
             rows.append({**base, "depth_mm": inc["depth_mm"], "ramp_force_n": inc["ramp_force_n"],
                          "hold_force_n": inc["hold_force_n"],
                          "increment_max_ke_ratio": inc.get("max_ke_ratio", ""),
+                         "increment_mean_ke_ratio": inc.get("mean_ke_ratio", ""),
                          "ramp_s": inc["ramp_s"], "peak_force_n": r.peak_force_n,
                          "max_ke_ratio": r.max_ke_ratio,
                          "min_pace_factor": r.pacing["min_factor_used"],

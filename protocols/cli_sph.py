@@ -71,7 +71,8 @@ QUASI_STATIC_KE_RATIO = 0.05
 #: README's benchmark: 1.07 M particle-steps/s on 2 threads) x particles (2 r^3 for the
 #: 10 x 10 x 20 mm prism) x steps. The staircase takes 2564 r steps at its initial time
 #: step (total time / dt at r = 4 and 8; dt follows the particle spacing), more when
-#: the smoothing length shrinks, so the estimate is a lower bound.
+#: the smoothing length shrinks, and up to 1 / Pacing.min_factor (8x) more where the
+#: energy pacing slows a ramp, so the estimate is a lower bound.
 SECONDS_PER_PARTICLE_STEP = 1.0e-6
 STEPS_PER_RESOLUTION = 2564.0
 #: Beyond this estimated wall time `indent` asks for --yes before it starts.
@@ -204,8 +205,7 @@ def _indent(args) -> int:
     if plot is not None:
         output.plot_depth_sections(r.snapshots, prepare(plot),
                                    title=f"{args.tip} tip, {args.material}, marrow "
-                                         f"{args.marrow_fraction:g}, {args.resolution} per 10 mm: "
-                                         f"section y = 0")
+                                         f"{args.marrow_fraction:g}, {args.resolution} per 10 mm")
     h = r.history
     quasi = r.max_ke_ratio <= QUASI_STATIC_KE_RATIO
     res = {"depth_mm": [d * 1e3 for d in h.depth_m], "force_n": list(h.force_n),
@@ -228,5 +228,6 @@ def _indent(args) -> int:
         for inc in r.increments:
             print(f"  {inc['depth_mm']:5.1f} mm: loading {inc['ramp_force_n']:8.1f} N, "
                   f"end of hold {inc['hold_force_n']:8.1f} N, KE/IE <= "
-                  f"{inc.get('max_ke_ratio', float('nan')):.3g}, ramp {inc['ramp_s'] * 1e3:.2f} ms")
+                  f"{inc.get('max_ke_ratio', float('nan')):.3g} (over the increment "
+                  f"{inc.get('mean_ke_ratio', float('nan')):.3g}), ramp {inc['ramp_s'] * 1e3:.2f} ms")
     return 0

@@ -35,6 +35,8 @@ def test_indent_json_and_outputs(tmp_path, capsys):
     assert out["pacing"]["mode"] == "energy" and out["pacing"]["ke_target"] == 0.03
     assert 0.0 < out["pacing"]["min_factor_used"] <= 1.0
     assert all(0.0 <= inc["max_ke_ratio"] <= out["max_ke_ratio"] for inc in out["increments"])
+    # sum KE / sum IE is an IE-weighted mean of the sample ratios: never above their max
+    assert all(inc["mean_ke_ratio"] <= inc["max_ke_ratio"] for inc in out["increments"])
     assert out["momentum_form"] == "mass"          # one material: the default form
     assert out["quasi_static"] == (out["max_ke_ratio"] <= out["ke_ratio_limit"])
     # the chapter-3 staircase: five 2 mm increments, each with its loading and hold force

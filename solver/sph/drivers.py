@@ -149,6 +149,9 @@ def increment_forces(hist: History, depth_step: float, ramp_time: float,
         if ke.size == t.size and depth.size == t.size:
             sel = inside & (depth >= from_depth) & (ie > 0.0)
             row["max_ke_ratio"] = float(np.max(ke[sel] / ie[sel])) if sel.any() else 0.0
+            # the same over the increment's samples taken together: a one-sample burst
+            # (a particle row meeting the punch) counts for its length, not its height
+            row["mean_ke_ratio"] = float(ke[sel].mean() / ie[sel].mean()) if sel.any() else 0.0
         out.append(row)
     return out
 

@@ -243,13 +243,15 @@ def _outline(ax, body, plane_y: float, xr, zr, color: str, label: str) -> None:
 
 
 def _section(ax, f: dict, spacing: float, field: str, plane_y: float, bodies=(),
-             norm=None, box=None):
+             norm=None, box=None, sel=None):
     """Scatter the particles within half a spacing of y = plane_y (m) on ax, in mm, the
     field in MPa for stresses; outlines of `bodies`; the view is `box` ((x lo, z lo),
-    (x hi, z hi), m) padded by a quarter, by default the particles'. Returns (mappable,
+    (x hi, z hi), m) padded by a quarter, by default the particles'; `sel` (a mask)
+    names the particles to draw in place of those near the plane. Returns (mappable,
     label)."""
     x = f["position"]
-    sel = np.abs(x[:, 1] - plane_y) < 0.5 * spacing
+    if sel is None:
+        sel = np.abs(x[:, 1] - plane_y) < 0.5 * spacing
     vals = f[field][sel]
     label = FIELD_LABELS.get(field, field.replace("_", " "))
     if field in ("pressure", "von_mises"):
@@ -295,8 +297,10 @@ def plot_section(sim, field: str = "von_mises", path: str | Path = "section.png"
 
 def plot_depth_sections(snaps, path: str | Path, fields_shown=("density", "plastic_strain"),
                         plane_y: float = 0.0, title: str = "") -> Path:
-    """The study's cross-section figure: one row per field, one panel per DepthSnapshot
-    (the section y = plane_y, m), each row on one colour scale with its unit."""
+    """The study's cross-section figure: one row per field, one panel per DepthSnapshot,
+    each row on one colour scale with its unit. The section is the lattice layer that
+    started nearest y = plane_y (m), the same particles in every panel (with an even
+    number of particles across, no layer lies on y = 0 itself)."""
     for fld in fields_shown:
         _check_field(fld)
     if not snaps:
@@ -308,23 +312,30 @@ def plot_depth_sections(snaps, path: str | Path, fields_shown=("density", "plast
     rows, cols = len(fields_shown), len(snaps)
     xz = np.concatenate([sn.fields["position"][:, [0, 2]] for sn in snaps])
     box = (xz.min(axis=0), xz.max(axis=0))             # one view for every panel
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols + 1.2, 4.6 * rows), squeeze=False,
-                             constrained_layout=True)
+    y0 = snaps[0].fields["position"][:, 1]
+    layer = y0[np.argmin(np.abs(y0 - plane_y))]
+    sel = np.abs(y0 - layer) < 0.25 * snaps[0].spacing_m
+    # a fixed layout: matplotlib's constrained layout cost most of this figure's time
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols + 1.2, 4.6 * rows), squeeze=False)
+    fig.subplots_adjust(left=0.08, right=0.86, bottom=0.06, top=0.93, wspace=0.3, hspace=0.25)
     for i, fld in enumerate(fields_shown):
         allv = np.concatenate([sn.fields[fld] for sn in snaps])
         norm = Normalize(float(allv.min()), float(allv.max()) if allv.max() > allv.min()
                          else float(allv.min()) + 1.0)
         for j, sn in enumerate(snaps):
             ax = axes[i, j]
-            sc, label = _section(ax, sn.fields, sn.spacing_m, fld, plane_y,
-                                 [sn.body] if sn.body is not None else (), norm, box)
+            sc, label = _section(ax, sn.fields, sn.spacing_m, fld, float(layer),
+                                 [sn.body] if sn.body is not None else (), norm, box, sel)
             ax.set_title(f"{sn.depth_m * 1e3:g} mm indentation", fontsize=10)
             if j:
                 ax.set_ylabel("")
             if i == 0 and j == cols - 1 and sn.body is not None:
                 ax.legend(loc="upper right", fontsize=7)
-        fig.colorbar(sc, ax=list(axes[i, :]), label=label, shrink=0.9)
-    fig.suptitle(title or f"section y = {plane_y * 1e3:.1f} mm", fontsize=11)
+        top = axes[i, -1].get_position()
+        cax = fig.add_axes([0.89, top.y0, 0.018, top.height])
+        fig.colorbar(sc, cax=cax, label=label)
+    fig.suptitle(f"{title + ': ' if title else ''}the particles of the layer that started at "
+                 f"y = {layer * 1e3:.2f} mm", fontsize=11)
     return _save(fig, path)
 
 
