@@ -82,7 +82,10 @@ INDENT_EPILOG = f"""Progress (depth, force, percent, time left) is drawn on stde
 terminal (--quiet turns it off). A run estimated to take more than
 {COST_LIMIT_S / 3600:g} h says so and needs --yes. A result whose kinetic / internal energy
 ratio exceeds {QUASI_STATIC_KE_RATIO:g} is not quasi-static: a warning is printed and the
-JSON has "quasi_static": false.
+JSON has "quasi_static": false. The default --pacing energy slows the indenter
+(never speeds it past the fixed pace) whenever the ratio rises above --ke-target; it
+acts after a burst, so a burst at first contact still counts in the maximum.
+--out, --vtk and --plot include the fields at 0, 6 and 10 mm.
 
 examples:
   vivo-bench indent flat --resolution 8 --plot flat.png
