@@ -29,14 +29,15 @@ def test_the_fixed_pace_is_the_protocols_staircase():
     got = [s.depth(t) for t in ts]
     for _ in range(20):                          # updates never move a fixed pace
         s.update(1.0, 1.0)
-    assert got == pytest.approx([closed_form_depth(t) for t in ts], abs=1e-15)
+    assert got == [closed_form_depth(t) for t in ts]          # to the bit
     assert s.done() and s.factor == 1.0
     # the windows: [ramp start, ramp end, hold end] per increment
     assert np.allclose(s.windows, [[1.25 * k, 1.25 * k + 1.0, 1.25 * (k + 1)] for k in range(5)])
+    assert s.increment_windows() is None          # never slowed: the fixed staircase's own
 
 
 def test_the_energy_pacing_slows_when_the_ratio_rises_and_never_exceeds_the_fixed_pace():
-    p = Pacing(ke_target=0.02)
+    p = Pacing(ke_target=0.02, persist=1)
     s = PacedStaircase(STEP, 4e-3, RAMP, HOLD, p, from_depth=0.2e-3)
     s.depth(0.05)                                # 0.1 mm: before from_depth, ratios ignored
     s.update(kinetic_j=5.0, internal_j=1.0)
@@ -61,8 +62,19 @@ def test_the_energy_pacing_slows_when_the_ratio_rises_and_never_exceeds_the_fixe
     assert s.factor == 1.0
 
 
+def test_a_one_sample_burst_is_left_alone_a_sustained_rise_is_not():
+    s = PacedStaircase(STEP, 4e-3, RAMP, HOLD, Pacing(ke_target=0.03), from_depth=0.2e-3)
+    s.depth(0.2)
+    for ratio in (0.001, 0.3, 0.004, 0.001, 0.2, 0.002):     # bursts, as at 8 per 10 mm
+        s.update(kinetic_j=ratio, internal_j=1.0)
+    assert s.factor == 1.0 and not s.slowed
+    s.update(kinetic_j=0.12, internal_j=1.0)
+    s.update(kinetic_j=0.12, internal_j=1.0)                  # two in a row: sqrt(1/4)
+    assert s.factor == pytest.approx(0.5) and s.slowed
+
+
 def test_a_slowed_ramp_takes_longer_and_its_hold_does_not():
-    p = Pacing(ke_target=0.02, min_factor=0.25)
+    p = Pacing(ke_target=0.02, min_factor=0.25, persist=1)
     s = PacedStaircase(STEP, 4e-3, RAMP, HOLD, p)
     s.depth(0.5)                                 # half way down the first ramp
     for _ in range(5):
@@ -83,6 +95,7 @@ def test_a_slowed_ramp_takes_longer_and_its_hold_does_not():
     ({"ke_target": 0.2}, "ke_target"), ({"ke_target": 0.0}, "ke_target"),
     ({"ke_target": math.nan}, "ke_target"), ({"mode": "fast"}, "pacing"),
     ({"min_factor": 0.0}, "min_factor"), ({"recover_gain": 0.9}, "recover_gain"),
+    ({"persist": 0}, "persist"), ({"persist": 1.5}, "persist"),
 ])
 def test_bad_pacing_is_named(kw, field):
     with pytest.raises(SPHInputError, match=field):
@@ -92,16 +105,18 @@ def test_bad_pacing_is_named(kw, field):
 def test_an_indentation_too_fast_for_its_specimen_is_slowed_and_its_energy_ratio_falls():
     """The constructed case: the flat punch at ten times today's pace (0.02 of the
     P-wave speed) on the 3-per-10-mm prism, one 2 mm increment. The fixed pace carries
-    a large kinetic energy; the energy pacing must cut its own speed and with it the
-    ratio (inertia goes as the speed squared), and a run that stays under the target
-    (today's pace) must be left exactly as the fixed pace runs it."""
+    a large kinetic energy through the ramp; the energy pacing must cut its own speed
+    and with it the ratio (inertia goes as the speed squared), and a run that stays
+    under the target (today's pace) must be left exactly as the fixed pace runs it."""
     kw = dict(resolution=3, max_depth=2e-3, speed_fraction=10 * drivers.SPEED_FRACTION)
     fast = drivers.indent("flat", pacing=FIXED, **kw)
     paced = drivers.indent("flat", pacing=Pacing(ke_target=0.03), **kw)
     assert fast.max_ke_ratio > 0.1                          # not quasi-static
     assert paced.pacing["min_factor_used"] < 0.5            # it slowed down
     assert paced.increments[0]["ramp_s"] > 1.5 * fast.increments[0]["ramp_s"]
-    assert paced.max_ke_ratio < 0.5 * fast.max_ke_ratio
+    # over the increment the kinetic share falls with the pace (0.046 -> 0.014 when
+    # written); the first-contact burst, before two samples could say so, stays the max
+    assert paced.increments[0]["mean_ke_ratio"] < 0.5 * fast.increments[0]["mean_ke_ratio"]
     # today's pace (one 1 mm step, to keep it cheap): the ratio stays under the target,
     # so the pacing never acts
     kw.update(speed_fraction=drivers.SPEED_FRACTION, depth_step=1e-3, max_depth=1e-3)

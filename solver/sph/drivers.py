@@ -235,7 +235,8 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
     speed = speed_fraction * effective_wave_speed(model)
     ramp = depth_step / speed
     from_depth = KE_RATIO_FROM * depth_step
-    stair = PacedStaircase(depth_step, max_depth, ramp, hold_fraction * ramp, pacing, from_depth)
+    stair = PacedStaircase(depth_step, max_depth, ramp, hold_fraction * ramp, pacing, from_depth,
+                           end_time=(max_depth / depth_step) * ramp * (1.0 + hold_fraction))
     make = flat_punch if tip == "flat" else sharp_punch
     body = make((0.0, 0.0, 0.0), friction=friction,
                 path=lambda t: (np.array([0.0, 0.0, -stair.depth(t)]), np.eye(3)))
@@ -263,7 +264,7 @@ def indent(tip: str = "flat", material: str = "SB-CF-187", marrow_fraction: floa
              "factor": factors[:, 1], "factor_time_s": factors[:, 0]}
     return RunResult(hist, sim, wall, _max_ke_ratio(hist, from_depth),
                      increment_forces(hist, depth_step, ramp, hold_fraction * ramp,
-                                      stair.windows, from_depth), paced, snaps)
+                                      stair.increment_windows(), from_depth), paced, snaps)
 
 
 def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resolution: int = 16,

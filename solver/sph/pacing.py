@@ -7,9 +7,11 @@ clock t advances u at `factor` <= 1 on a ramp and at 1 on a hold, so a hold keep
 duration (HOLD_FRACTION of the nominal ramp) and a slowed ramp takes 1 / factor times
 longer. With pacing "energy" the factor is set at every sample from the ratio KE / IE:
 
-- above the target it drops at once, by sqrt(target / ratio) (the inertial part of
-  the kinetic energy goes as the indenter speed squared), at most halving per sample
-  and never below `min_factor`;
+- above the target in `persist` samples in a row (2: a burst shorter than a sample,
+  a particle row meeting the punch, is left alone: slowing after it does not undo it,
+  and at 8 per 10 mm reacting to it changed the path, not the bursts) it drops by
+  sqrt(target / ratio) (the inertial part of the kinetic energy goes as the indenter
+  speed squared), at most halving per sample and never below `min_factor`;
 - below `recover_below` x target it creeps back by `recover_gain` per sample, never
   above 1: the pace is never faster than the fixed one.
 
@@ -43,6 +45,7 @@ class Pacing:
     min_factor: float = 0.125
     recover_below: float = 0.5
     recover_gain: float = 1.05
+    persist: int = 2
 
     def __post_init__(self):
         if self.mode not in PACINGS:
@@ -56,6 +59,8 @@ class Pacing:
             raise SPHInputError("recover_below", self.recover_below, "(0, 1)")
         if not (1.0 <= self.recover_gain <= 2.0):
             raise SPHInputError("recover_gain", self.recover_gain, "[1, 2]")
+        if isinstance(self.persist, bool) or int(self.persist) != self.persist or self.persist < 1:
+            raise SPHInputError("persist", self.persist, "an integer >= 1 (samples)")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -72,13 +77,18 @@ class PacedStaircase:
     step, the sampler sim.t); asking again at the same t gives the same depth."""
 
     def __init__(self, depth_step: float, total: float, ramp_time: float, hold_time: float,
-                 pacing: Pacing = FIXED, from_depth: float = 0.0):
+                 pacing: Pacing = FIXED, from_depth: float = 0.0, end_time: float | None = None):
         self.step, self.total = depth_step, total
         self.n = int(round(total / depth_step))
         self.ramp, self.hold = ramp_time, hold_time
         self.period = ramp_time + hold_time
         self.pacing, self.from_depth = pacing, from_depth
         self.factor = 1.0
+        #: until the first cut the depth is the fixed staircase's closed form of t, and
+        #: the run ends at end_time (s): a run never slowed is the fixed one to the bit
+        self.slowed = False
+        self.end_time = self.n * self.period if end_time is None else end_time
+        self._above = 0        # samples in a row with the ratio above the target
         self._t = 0.0          # solver time of the last depth() call (s)
         self._k = 0            # increment under way (self.n: finished)
         self._ramp = True      # on its ramp (else on its hold)
@@ -119,14 +129,26 @@ class PacedStaircase:
         part = self._local / self.ramp if self._ramp else 1.0
         return self.step * (self._k + part)
 
+    def _fixed_depth(self, t: float) -> float:
+        """The fixed staircase at solver time t (s), written out."""
+        k = min(int(t // self.period), self.n)
+        if k >= self.n:
+            return self.total
+        return self.step * (k + min((t - k * self.period) / self.ramp, 1.0))
+
     def depth(self, t: float) -> float:
         if t > self._t:
             self._advance(t)
-        return self.depth_now()
+        return self.depth_now() if self.slowed else self._fixed_depth(t)
 
     def done(self) -> bool:
         """True once the last hold has ended."""
-        return self._k >= self.n
+        return self._k >= self.n if self.slowed else self._t >= self.end_time
+
+    def increment_windows(self) -> list | None:
+        """[ramp start, ramp end, hold end] per increment (s), or None for a run never
+        slowed (its windows are the fixed staircase's: drivers.increment_forces)."""
+        return self.windows if self.slowed else None
 
     # -- the controller -------------------------------------------------------
     def update(self, kinetic_j: float, internal_j: float) -> None:
@@ -135,9 +157,11 @@ class PacedStaircase:
         depth = self.depth_now()
         if p.mode == "energy" and depth >= self.from_depth and internal_j > 0.0:
             ratio = kinetic_j / internal_j
-            if ratio > p.ke_target:
+            self._above = self._above + 1 if ratio > p.ke_target else 0
+            if self._above >= p.persist:
                 cut = max(0.5, math.sqrt(p.ke_target / ratio))
                 self.factor = max(p.min_factor, self.factor * cut)
+                self.slowed = True
             elif ratio < p.recover_below * p.ke_target:
                 self.factor = min(1.0, self.factor * p.recover_gain)
         self.factors.append((self._t, self.factor))
