@@ -13,7 +13,9 @@ loads the numba cache), each with its spread and `uptime`'s load before and afte
 
 The real-time factor is the rig time simulated (176.7 s for the FC SOP) over the
 seconds measured. Never asserted in tests (the machine is shared). Run
-`python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--plan-only] [--json FILE]`;
+`python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--plan-only] [--json FILE]`
+(`--save-poses FILE.npz`, then `--replay FILE.npz`: the specimen kernel alone on the
+SOP's recorded poses);
 A/B against another tree: run this script with that tree as the working directory and
 on PYTHONPATH, interleaved with this one (the script measures, the tree is measured).
 """
@@ -57,6 +59,56 @@ def plan_cpu(setup: str, specimen: str, repeats: int) -> dict:
     return {"sim_s": round(sim, 3), "cpu": _stats(cpu, sim), "wall": _stats(wall, sim)}
 
 
+def save_poses(path: str) -> None:
+    """The rig poses (m, rad) the specimen saw at every tick of an FC and a BSJ SOP (from
+    the raw record, float32), for `replay`: the same inputs for every tree."""
+    import h5py
+    import numpy as np
+    poses = {}
+    with tempfile.TemporaryDirectory() as d:
+        for setup in SETUPS:
+            f = Path(d) / f"{setup}.h5"
+            run_sop(setup, out=f, sample="SB-1217-01-A", trackers=False)
+            with h5py.File(f) as h:
+                cols = [str(c) for c in h["raw"].attrs["columns"]]
+                i = cols.index("pose_AP")
+                poses[setup] = h["raw"][:, i:i + 6].astype(np.float64)
+    np.savez(path, **poses)
+
+
+def replay(path: str, repeats: int) -> dict:
+    """CPU of the specimen kernel alone (solver.dispatch.respond, compiled loop) on the
+    saved poses, from a reset specimen each repeat: the macro-element and the BSJ joint
+    solve without the rig around them (a quarter the spread of the plan on a shared host)."""
+    import numpy as np
+    from numba import njit
+
+    from rig.commands import RigCommands
+    from solver.dispatch import respond
+
+    @njit
+    def loop(kind, par, state, poses, w):
+        for i in range(poses.shape[0]):
+            respond(kind, par, state, poses[i], w)
+
+    saved = np.load(path)
+    out = {}
+    for setup in SETUPS:
+        sp = RigCommands.create(setup=setup).m.specimen     # the one the rig builds
+        poses = np.ascontiguousarray(saved[setup])
+        w = np.zeros(6)
+        cpu = []
+        for r in range(repeats + 1):                               # the first: warm-up
+            sp.reset()
+            h = sp.kernel()
+            c = time.process_time()
+            loop(h.kind, h.par, h.state, poses, w)
+            if r:
+                cpu.append(time.process_time() - c)
+        out[setup] = {"ticks": int(poses.shape[0]), "cpu": _stats(cpu, poses.shape[0] / 1000.0)}
+    return out
+
+
 def cli_wall(setup: str, specimen: str, repeats: int, record: bool) -> dict:
     """Wall of `python -m protocols.cli run SETUP --json [--out FILE.h5]`, a new process
     each time (as a user runs it), and the run's own wall_s from its JSON."""
@@ -88,11 +140,24 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, metavar="FILE", help="write the results here")
     ap.add_argument("--plan-only", action="store_true",
                     help="only the plan CPU (no `vivo-bench run` processes): for A/B rounds")
+    ap.add_argument("--save-poses", default=None, metavar="FILE.npz",
+                    help="record an FC and a BSJ SOP's rig poses for --replay, and stop")
+    ap.add_argument("--replay", default=None, metavar="FILE.npz",
+                    help="only the specimen kernel on these poses (its CPU), for A/B rounds")
     args = ap.parse_args(argv)
+    if args.save_poses:
+        save_poses(args.save_poses)
+        return 0
     out = {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "cpus": os.cpu_count(), "specimen": args.specimen, "repeats": args.repeats,
            "load_before": [round(x, 2) for x in os.getloadavg()], "plan": {}, "cli": {}}
-    for setup in SETUPS:
+    if args.replay:
+        out["kernel"] = replay(args.replay, args.repeats)
+        for setup, k in out["kernel"].items():
+            print(f"{setup.upper()} specimen kernel on {k['ticks']} replayed ticks: CPU median "
+                  f"{k['cpu']['median_s']:.3f} s ({k['cpu']['min_s']:.3f}-{k['cpu']['max_s']:.3f})",
+                  flush=True)
+    for setup in SETUPS if not args.replay else ():
         p = out["plan"][setup] = plan_cpu(setup, args.specimen, args.repeats)
         print(f"{setup.upper()} plan, no recording, no trackers: CPU median "
               f"{p['cpu']['median_s']:.3f} s ({p['cpu']['min_s']:.3f}-{p['cpu']['max_s']:.3f}) "
