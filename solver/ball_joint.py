@@ -43,8 +43,8 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, P_KEEP,
-                          P_SCRATCH, S_CAGE, SC_COPY, SC_CP, SC_WF,
+from solver.codes import (P_FOAM_STATE, P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, P_SCRATCH,
+                          S_CAGE, SC_COPY, SC_CP, SC_WF,
                           S_J_FAIL, S_J_JAC, S_J_JOK, S_J_PHI, S_J_SLIP, S_J_STEP,
                           FOAM_PROXY, STATUS_FAILED, STATUS_OK, STATUS_RESOLVE, X_TRUST_R)
 from solver.foams import foam_wrench
@@ -153,13 +153,8 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     sc = int(fpar[P_SCRATCH])           # the live state ends here, the scratch starts
     wf = state[sc + SC_WF:sc + SC_WF + 6]
     cp = state[sc + SC_CP:sc + SC_CP + 6]
-    keep = int(fpar[P_KEEP])            # the foam's entries that carry over end here
     bak = sc + SC_COPY                  # the live state's copy: state[bak + k] = state[k]
-    # only what a trial changes and is put back: the cage pose and the foam's carried
-    # entries (its own scratch, up to sc, is rewritten by every call before it is read)
-    for k in range(S_CAGE, S_CAGE + 6):
-        state[bak + k] = state[k]
-    for k in range(so, keep):
+    for k in range(sc):
         state[bak + k] = state[k]
     L = fpar[P_J_HEIGHT]
     last0 = state[S_J_PHI]
@@ -179,7 +174,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     for it in range(_MAXIT):
         status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
         if status == STATUS_FAILED:
-            _put_back(state, so, keep, bak)
+            _put_back(state, so, sc, bak)
             _put_back(state, S_CAGE, S_CAGE + 6, bak)
             return STATUS_FAILED          # the foam's own failure (its diagnosis)
         if wf[2] <= 0.0:
@@ -211,7 +206,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
                     aim0 = (a11 * r0 - a01 * r1) / det
                     aim1 = (-a10 * r0 + a00 * r1) / det
             break
-        _put_back(state, so, keep, bak)        # not this trial: the foam as it was
+        _put_back(state, so, sc, bak)        # not this trial: the foam as it was
         if it > 0:
             # Broyden: the carried foam Jacobian through the last secant
             s0 = p0 - prev0
@@ -286,7 +281,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
             _put_back(state, S_CAGE, S_CAGE + 6, bak)
             return STATUS_FAILED
     if not committed:
-        _put_back(state, so, keep, bak)
+        _put_back(state, so, sc, bak)
         status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
     tx, ty, _, _, _, _, sx, sy = _joint_torque(fpar, state, p0, p1, fmag)
     state[S_J_SLIP] = sx

@@ -81,11 +81,7 @@ P_SCRATCH = 7         # offset of the fixture's scratch in state (index): the en
                       # foam wrench (6) and cage pose (6), then a copy of the live state
                       # it puts back between trials (solver/ball_joint.py), so the kernel
                       # allocates nothing; FC: none (the state ends there)
-P_KEEP = 8            # end (index in state) of the foam's entries that carry over between
-                      # calls; from there to P_SCRATCH its own scratch, overwritten by every
-                      # call before it is read: the BSJ joint solve copies and puts back
-                      # the foam's block up to here alone (the whole block by default)
-NP_HEAD = 9
+NP_HEAD = 8
 
 # ---------------------------------------------------------------- state header
 # The packed state vector `state` (float64), owned by the kernel: this header, then

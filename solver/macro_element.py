@@ -51,8 +51,8 @@ from numba import njit
 from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPATCH,
                                  P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
                                  P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
-                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP, M_DQ, M_KAP, M_Q, W_A,
-                                 W_ACT, W_CX, W_CY, W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V, W_X)
+                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_A, W_ACT, W_CX, W_CY,
+                                 W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V, W_X)
 
 _SX = np.array(PATCH_SX)
 _SY = np.array(PATCH_SY)
@@ -111,24 +111,11 @@ def _backbone_floor(mpar, m, kappa, po):
 def _yield_residual(mpar, po, state, so, j):
     """Patch j's yield residual R = X - Q / 4 and hardening slope dQ/4 into the W_R and
     W_DQ entries (from its load W_X and trial settlement W_KAP), its active flag W_ACT
-    (on its surface and loaded); returns R / max(Q, 1 N) when active, else 0.
-    The backbone comes from the patch's memo (M_*) when it was evaluated at this very
-    settlement (the committed one, on a tick's first pass), else it is evaluated and
-    memoised: the same numbers either way."""
-    kap = state[so + W_KAP + j]
-    if state[so + M_KAP + j] == kap:
-        q4 = state[so + M_Q + j]
-        dq4 = state[so + M_DQ + j]
-    else:
-        q, dqj = backbone(mpar, _FOAM[j], kap, po)
-        q4 = 0.25 * q
-        dq4 = 0.25 * dqj
-        state[so + M_KAP + j] = kap
-        state[so + M_Q + j] = q4
-        state[so + M_DQ + j] = dq4
-    q = 4.0 * q4
-    state[so + W_DQ + j] = dq4
-    state[so + W_R + j] = state[so + W_X + j] - q4
+    (on its surface and loaded); returns R / max(Q, 1 N) when active, else 0."""
+    q, dqj = backbone(mpar, _FOAM[j], state[so + W_KAP + j], po)
+    state[so + W_DQ + j] = dqj
+    state[so + W_R + j] = state[so + W_X + j] - 0.25 * q
+    state[so + W_DQ + j] *= 0.25
     on = state[so + W_R + j] > _TOL * max(q, 1.0) and state[so + W_V + j] > 0.0
     state[so + W_ACT + j] = 1.0 if on else 0.0
     return state[so + W_R + j] / max(q, 1.0) if on else 0.0
@@ -479,9 +466,7 @@ def shipped_materials() -> list[str]:
 
 
 def initial_state() -> np.ndarray:
-    s = np.zeros(L.NSTATE)
-    s[L.M_KAP:L.M_KAP + L.NPATCH] = -1.0      # no backbone memoised yet (kappa >= 0)
-    return s
+    return np.zeros(L.NSTATE)
 
 
 class MacroFoam:
@@ -489,8 +474,6 @@ class MacroFoam:
     coupling (FC weld, BSJ joint) is added by `solver.specimen.Specimen`."""
 
     name = "macro"
-    #: entries of the block that carry over between calls (the rest is scratch)
-    n_keep = L.NKEEP
 
     def __init__(self, params: MacroParams):
         from solver.codes import FOAM_MACRO

@@ -52,18 +52,9 @@ S_KAPPA = 6      # plastic settlement of each patch (NPATCH), m (only grows: cru
 S_SLIP = 10      # lateral plastic slip x, y (2), m
 S_TSLIP = 12     # torsional plastic slip, rad
 S_DISS = 13      # energy dissipated so far, J
-# -- memo of the backbone (a cache, not physics: valid wherever it is copied to, since
-#    it is keyed on the exact settlement): a patch's backbone is evaluated at the
-#    committed settlement on the next tick's first pass, where the last pass left it
-M_KAP = 14       # settlement each patch's memo was evaluated at (NPATCH), m; -1: none
-M_Q = M_KAP + NPATCH      # a quarter of the backbone Q there (NPATCH), N
-M_DQ = M_Q + NPATCH       # a quarter of its slope dQ/dkappa there (NPATCH), N/m
-#: the entries that carry over between calls (state and memo); the joint solve keeps a
-#: copy of these alone (solver/ball_joint.py)
-NKEEP = M_DQ + NPATCH
 # -- scratch (not state: overwritten by every call; kept in the state vector so the
 #    per-tick kernel allocates nothing)
-W_D = NKEEP      # patch compressions (NPATCH), m
+W_D = 14         # patch compressions (NPATCH), m
 W_K = W_D + NPATCH        # patch stiffness (NPATCH), N/m
 W_CY = W_K + NPATCH       # d(plastic tilt about y)/d kappa_j (NPATCH), 1/m
 W_CX = W_CY + NPATCH      # d(plastic tilt about x)/d kappa_j (NPATCH), 1/m

@@ -29,7 +29,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from solver.codes import (FOAM_NAMES, NP_HEAD, NS_HEAD, P_FIXTURE, P_FOAM_PAR, P_FOAM_STATE,
-                          P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, P_KEEP, P_SCRATCH, S_CAGE, S_J_PHI,
+                          P_J_HEIGHT, P_J_MU, P_J_RADIUS, P_J_STICK, P_SCRATCH, S_CAGE, S_J_PHI,
                           SC_COPY, FIXTURE_JOINT,
                           STATUS_FAILED, STATUS_RESOLVE)
 from solver.dispatch import respond as _respond
@@ -60,9 +60,7 @@ class KernelHandle(NamedTuple):
 
 
 class FoamModel(Protocol):
-    """A foam model of the seam (solver/codes.py): the compiled kernel is chosen by `kind`.
-    Optional `n_keep`: how many leading entries of its state block carry over between
-    calls, where the block ends in scratch (solver/codes.py P_KEEP); default the whole."""
+    """A foam model of the seam (solver/codes.py): the compiled kernel is chosen by `kind`."""
 
     name: str
     kind: int
@@ -94,9 +92,6 @@ class Specimen:
         live = np.concatenate([np.zeros(NS_HEAD), foam.initial_state()]).astype(np.float64)
         self._live = live.size
         head[P_SCRATCH] = live.size
-        # a foam whose block ends in its own scratch says how much of it carries over
-        # (`n_keep`, entries); the joint solve's copy leaves the rest out
-        head[P_KEEP] = NS_HEAD + int(getattr(foam, "n_keep", live.size - NS_HEAD))
         # the BSJ joint solve's scratch after the live state (solver/codes.py SC_*)
         scratch = SC_COPY + live.size if self.fixture.code == FIXTURE_JOINT else 0
         self.par = np.ascontiguousarray(np.concatenate([head, foam.parameters()]), dtype=np.float64)

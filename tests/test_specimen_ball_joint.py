@@ -84,25 +84,3 @@ def test_an_unbalanceable_tick_fails_with_a_diagnosis_and_keeps_the_last_state()
     block = sp.foam_block()
     assert np.array_equal(block, before[NS_HEAD:NS_HEAD + block.size])
     assert np.array_equal(sp.arrays[S_CAGE:S_CAGE + 6], before[S_CAGE:S_CAGE + 6])
-
-
-def test_joint_copy_of_the_macro_carried_entries_alone_changes_no_number():
-    """The joint solve copies and puts back the foam's carried entries alone (up to
-    P_KEEP), not the macro-element's scratch: the same specimen with the whole block
-    copied gives every wrench and every carried entry to the bit, through stick and
-    slip of the joint."""
-    from solver.codes import NS_HEAD, P_KEEP, P_SCRATCH
-    from solver.factory import make
-    from solver.macro_layout import NKEEP
-    fix = FixtureCoupling("bsj", joint_height_m=0.010, joint_friction=0.05)
-    sp, whole = make("macro", "CF-Issa", fix), make("macro", "CF-Issa", fix)
-    assert sp.par[P_KEEP] == NS_HEAD + NKEEP < sp.par[P_SCRATCH]
-    whole.par[P_KEEP] = whole.par[P_SCRATCH]
-    keep = int(sp.par[P_KEEP])
-    p = np.zeros(6)
-    for i, z in enumerate(np.linspace(0.0, -1.5e-3, 300)[1:]):
-        p[2] = z
-        p[4] = 0.03 * i / 300             # a pushrod tilt: the joint slips at mu_j 0.05
-        assert np.array_equal(sp.respond(p), whole.respond(p))
-        assert np.array_equal(sp.arrays[:keep], whole.arrays[:keep])
-    assert abs(sp.arrays[S_PHI + 1]) > 1e-4                  # the cage tilted in the joint

@@ -219,28 +219,3 @@ def test_the_backbone_floor_never_exceeds_the_backbone(material):
             assert lo <= q * (1 + 1e-15)
             if kappa < 1e-6 or kappa > 0.01:
                 assert lo >= 0.7 * q
-
-
-def test_backbone_memo_changes_no_number():
-    """The backbone memo (M_* entries) is a cache keyed on the exact settlement: along a
-    push that crushes, tilts and unloads, every wrench and every committed entry are the
-    same to the bit as with the memo cleared before each call, and the memo is used
-    (a crushing tick's first pass finds its committed settlement memoised)."""
-    mpar = pack(VALUES)
-    st = initial_state()
-    w, w_cold = np.zeros(6), np.zeros(6)
-    memo = slice(L.M_KAP, L.M_KAP + L.NPATCH)
-    kap = slice(L.S_KAPPA, L.S_KAPPA + L.NPATCH)
-    zs = np.concatenate([np.linspace(0.0, -1.5e-3, 300), np.linspace(-1.5e-3, -0.8e-3, 60)])
-    hits = 0
-    for i, z in enumerate(zs):
-        pose = np.array([1e-4 * i / zs.size, 0.0, z, 0.0, 0.02 * i / zs.size, 0.0])
-        cold = st.copy()
-        cold[memo] = -1.0
-        hits += int(np.sum((st[memo] == st[kap]) & (st[kap] > 0.0)))
-        assert macro_wrench(mpar, st, pose, True, w) == 0
-        assert macro_wrench(mpar, cold, pose, True, w_cold) == 0
-        assert np.array_equal(w, w_cold)
-        assert np.array_equal(st[:L.M_KAP], cold[:L.M_KAP])
-    assert np.all(st[kap] > 0.0)            # every patch crushed
-    assert hits > 100
