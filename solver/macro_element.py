@@ -34,8 +34,9 @@ the backbone Q(k) = Q0 + Q1 (1 - exp(-k / K1)) + KP k of its foam (mixed with th
 other foam's by chi, the sandwich's load sharing across the interface). Flow is
 normal to each active plane in kappa (the dissipation sum X_j dkappa_j is >= 0).
 Consistency per tick: the active planes' hardening is linearised at the state and
-the small symmetric positive-definite system solved in closed form, with the active
-set updated (at most NPATCH passes) and one corrector pass. Lateral and torsional
+the small symmetric positive-definite system (a diagonal plus the rank-two tilt
+coupling) solved in closed form by Sherman-Morrison-Woodbury, with the active set
+updated (at most 2 NPATCH passes) and one corrector pass. Lateral and torsional
 loads are capped by Coulomb friction mu V (radius r_t for torsion).
 
 Wrench reported: the foam's on the cage at its bottom-face centre, world axes
@@ -51,8 +52,8 @@ from numba import njit
 from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPATCH,
                                  P_DEPTH, P_KC, P_KH, P_KT, P_LEVER, P_LEVER_Y, P_MIX, P_MU,
                                  P_RT, P_SIDE, PATCH_FOAM, PATCH_SX, PATCH_SY, S_DISS,
-                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_A, W_ACT, W_CX, W_CY,
-                                 W_D, W_DK, W_DQ, W_K, W_KAP, W_M, W_R, W_V, W_X)
+                                 S_KAPPA, S_POSE, S_SLIP, S_TSLIP, W_ACT, W_CX, W_CY, W_D,
+                                 W_DG, W_DK, W_DQ, W_K, W_KAP, W_R, W_V, W_X)
 
 _SX = np.array(PATCH_SX)
 _SY = np.array(PATCH_SY)
@@ -122,35 +123,49 @@ def _yield_residual(mpar, po, state, so, j):
 
 
 @njit(cache=True, inline="always")
-def _solve_active(state, so):
-    """Solve A[act, act] x = r[act] (Gauss, SPD so no pivoting) into the W_DK entries;
-    inactive x = 0. A, r and the active flags are the W_A, W_R and W_ACT entries of
-    the model's block at state[so], the elimination works in its W_M entries (no
-    views: one array, offsets)."""
-    n = NPATCH
-    w = n + 1
-    for i in range(n):
-        ai = state[so + W_ACT + i] > 0.5
-        for j in range(n):
-            if ai and state[so + W_ACT + j] > 0.5:
-                state[so + W_M + i * w + j] = state[so + W_A + i * n + j]
-            elif i == j:
-                state[so + W_M + i * w + j] = 1.0
-            else:
-                state[so + W_M + i * w + j] = 0.0
-        state[so + W_M + i * w + n] = state[so + W_R + i] if ai else 0.0
-    for c in range(n):
-        p = state[so + W_M + c * w + c]
-        for i in range(c + 1, n):
-            f = state[so + W_M + i * w + c] / p
-            if f != 0.0:
-                for j in range(c, n + 1):
-                    state[so + W_M + i * w + j] -= f * state[so + W_M + c * w + j]
-    for i in range(n - 1, -1, -1):
-        s = state[so + W_M + i * w + n]
-        for j in range(i + 1, n):
-            s -= state[so + W_M + i * w + j] * state[so + W_DK + j]
-        state[so + W_DK + i] = s / state[so + W_M + i * w + i]
+def _solve_active(state, so, g):
+    """Solve A[act, act] x = r[act] into the W_DK entries (inactive x = 0) and return
+    z = (c_y . x, c_x . x), the plastic-tilt increments of the solution (1/m . m).
+
+    A = diag(W_DG) + g (c_y c_y^T + c_x c_x^T), the consistency matrix: a diagonal (each
+    patch's hardening slope and, while it is loaded, its elastic stiffness) plus the
+    rank-two tilt part, so it is solved in closed form by Sherman-Morrison-Woodbury:
+    x = D^-1 (r - g U z), with U = [c_y c_x] and z from the 2 x 2 capacitance system
+    (I + g U^T D^-1 U) z = U^T D^-1 r. That matrix is symmetric positive definite with
+    eigenvalues >= 1 (g >= 0), so its determinant is >= 1; and z = U^T x exactly,
+    which the active-set update uses for A x. An active patch is loaded, so its
+    diagonal holds its elastic stiffness and is positive. r, the active flags and the
+    diagonal are the W_R, W_ACT and W_DG entries of the model's block at state[so]."""
+    s11 = 0.0
+    s12 = 0.0
+    s22 = 0.0
+    b1 = 0.0
+    b2 = 0.0
+    for a in range(NPATCH):
+        if state[so + W_ACT + a] > 0.5:
+            inv = 1.0 / state[so + W_DG + a]
+            cy = state[so + W_CY + a]
+            cx = state[so + W_CX + a]
+            s11 += cy * cy * inv
+            s12 += cy * cx * inv
+            s22 += cx * cx * inv
+            t = state[so + W_R + a] * inv
+            b1 += cy * t
+            b2 += cx * t
+    c11 = 1.0 + g * s11
+    c12 = g * s12
+    c22 = 1.0 + g * s22
+    det = c11 * c22 - c12 * c12
+    z1 = (c22 * b1 - c12 * b2) / det
+    z2 = (c11 * b2 - c12 * b1) / det
+    for a in range(NPATCH):
+        if state[so + W_ACT + a] > 0.5:
+            state[so + W_DK + a] = ((state[so + W_R + a]
+                                     - g * (state[so + W_CY + a] * z1 + state[so + W_CX + a] * z2))
+                                    / state[so + W_DG + a])
+        else:
+            state[so + W_DK + a] = 0.0
+    return z1, z2
 
 
 @njit(cache=True, inline="always")
@@ -238,15 +253,11 @@ def _wrench(mpar, po, state, so, cp, commit, w):
             if state[so + W_ACT + j] < -0.5:
                 _yield_residual(mpar, po, state, so, j)
         for a in range(n):
-            for b in range(n):
-                state[so + W_A + a * n + b] = g * (
-                    state[so + W_CY + a] * state[so + W_CY + b]
-                    + state[so + W_CX + a] * state[so + W_CX + b])
             elastic = state[so + W_D + a] - state[so + W_KAP + a] > 0.0
-            state[so + W_A + a * n + a] += (state[so + W_DQ + a]
-                                            + (state[so + W_K + a] if elastic else 0.0))
+            state[so + W_DG + a] = (state[so + W_DQ + a]
+                                    + (state[so + W_K + a] if elastic else 0.0))
         for _ in range(_PASSES):
-            _solve_active(state, so)
+            z1, z2 = _solve_active(state, so, g)
             changed = False
             for j in range(n):
                 if state[so + W_ACT + j] > 0.5 and state[so + W_DK + j] < 0.0:
@@ -257,9 +268,9 @@ def _wrench(mpar, po, state, so, cp, commit, w):
             # an inactive patch pushed past its surface by the others' flow joins
             for j in range(n):
                 if state[so + W_ACT + j] < 0.5 and state[so + W_V + j] > 0.0:
-                    res = state[so + W_R + j]
-                    for b in range(n):
-                        res -= state[so + W_A + j * n + b] * state[so + W_DK + b]
+                    # (A x)_j of an inactive patch (x_j = 0): its rank-two part only
+                    res = state[so + W_R + j] - g * (state[so + W_CY + j] * z1
+                                                     + state[so + W_CX + j] * z2)
                     if res > _TOL * max(1.0, abs(state[so + W_R + j])):
                         state[so + W_ACT + j] = 1.0
                         changed = True

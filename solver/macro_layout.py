@@ -64,7 +64,7 @@ W_R = W_V + NPATCH        # yield residuals (NPATCH), N
 W_DQ = W_R + NPATCH       # hardening slopes (NPATCH), N/m
 W_DK = W_DQ + NPATCH      # settlement increments (NPATCH), m
 W_ACT = W_DK + NPATCH     # active flags (NPATCH), 0 | 1 (-1: off, residual not evaluated)
-W_A = W_ACT + NPATCH      # consistency matrix (NPATCH^2), N/m
-W_M = W_A + NPATCH * NPATCH   # its elimination copy (NPATCH (NPATCH + 1))
-W_X = W_M + NPATCH * (NPATCH + 1)   # loads driving the patches X_j (NPATCH), N
+W_DG = W_ACT + NPATCH     # diagonal of the consistency matrix (NPATCH), N/m: the matrix
+#                           is this plus the rank-two tilt part g (c_y c_y^T + c_x c_x^T)
+W_X = W_DG + NPATCH       # loads driving the patches X_j (NPATCH), N
 NSTATE = W_X + NPATCH

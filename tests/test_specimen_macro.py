@@ -219,3 +219,65 @@ def test_the_backbone_floor_never_exceeds_the_backbone(material):
             assert lo <= q * (1 + 1e-15)
             if kappa < 1e-6 or kappa > 0.01:
                 assert lo >= 0.7 * q
+
+
+def test_closed_form_consistency_solve_agrees_with_a_general_solve():
+    """The kernel's active-set solve (`_solve_active`: Sherman-Morrison-Woodbury on the
+    diagonal plus rank-two consistency matrix) against numpy's LU solve of the same
+    active block, on random states spanning the element's scales and far past them
+    (patch stiffness 1e4 to 1e8 N/m, tilt stiffness g 0 to 1e5 N.m/rad, levers 0.1 to
+    50 mm, random active sets). SMW's round-off is the LU solve's (eps x the block's
+    condition) times up to the square of the size of its 2 x 2 capacitance matrix
+    C = I + g U^T D^-1 U, |C| ~ 1 + g c^2 / k: its determinant and x = D^-1 (r - g U z)
+    each cancel about |C|. That is large only where the tilt coupling swamps the
+    patches' own stiffness, far from the calibrated sets (|C| < 1.6 for both shipped
+    sets, checked here). So: the forward error within 20 eps cond(A) |C|^2 and the
+    backward error |A x - r| within 20 eps |C|^2 |A| |x|; inactive increments exactly
+    0; the returned tilt increments z = (c_y . x, c_x . x)."""
+    from solver.macro_element import _solve_active, load_params
+    for material in ("CF-Issa", "CF-Schulze"):
+        p = load_params(material).packed()
+        g = p[L.P_KC] + p[L.P_KH] * p[L.P_DEPTH] ** 2
+        c2 = (4 * p[L.P_LEVER]) ** -2 + (4 * p[L.P_LEVER_Y]) ** -2
+        k = min(p[L.FOAM0 + f * L.NFOAM + L.B_K] for f in (0, 1)) / 4
+        assert 1 + L.NPATCH * g * c2 / k < 1.6
+    rng = np.random.default_rng(9)
+    n = L.NPATCH
+    eps = np.finfo(float).eps
+    sx, sy = np.array(L.PATCH_SX), np.array(L.PATCH_SY)
+    checked = 0
+    for trial in range(400):
+        st = initial_state()
+        e, ey = 10 ** rng.uniform(-4, np.log10(0.05), 2)
+        side = rng.choice([-1.0, 1.0])
+        cy = sx * side * e / (4 * e * e)
+        cx = -sy * ey / (4 * ey * ey)
+        dg = 10 ** rng.uniform(4, 8, n)
+        r = rng.normal(size=n) * dg * 1e-5
+        act = rng.random(n) < 0.7
+        g = 0.0 if trial % 10 == 0 else 10 ** rng.uniform(-3, 5)
+        st[L.W_CY:L.W_CY + n] = cy
+        st[L.W_CX:L.W_CX + n] = cx
+        st[L.W_DG:L.W_DG + n] = dg
+        st[L.W_R:L.W_R + n] = r
+        st[L.W_ACT:L.W_ACT + n] = np.where(act, 1.0, rng.choice([0.0, -1.0], n))
+        st[L.W_DK:L.W_DK + n] = np.nan          # every entry must be written
+        z1, z2 = _solve_active(st, 0, g)
+        x = st[L.W_DK:L.W_DK + n]
+        assert np.all(x[~act] == 0.0)
+        s = np.flatnonzero(act)
+        if s.size == 0:
+            assert z1 == 0.0 and z2 == 0.0
+            continue
+        u = np.stack([cy[s], cx[s]], axis=1)
+        ass = np.diag(dg[s]) + g * u @ u.T
+        ref = np.linalg.solve(ass, r[s])
+        cap = np.linalg.norm(np.eye(2) + g * u.T @ (u / dg[s, None]), 2) ** 2
+        assert (np.linalg.norm(x[s] - ref)
+                <= 20 * eps * np.linalg.cond(ass) * cap * np.linalg.norm(ref))
+        assert (np.linalg.norm(ass @ x[s] - r[s])
+                <= 20 * eps * cap * np.linalg.norm(ass, 2) * np.linalg.norm(x[s]))
+        assert z1 == pytest.approx(cy @ x, rel=20 * eps * cap, abs=20 * eps * cap * np.abs(cy) @ np.abs(x))
+        assert z2 == pytest.approx(cx @ x, rel=20 * eps * cap, abs=20 * eps * cap * np.abs(cx) @ np.abs(x))
+        checked += 1
+    assert checked > 300
