@@ -184,7 +184,7 @@ def macro_wrench(mpar, state, cp, commit, w):
     return _wrench(mpar, 0, state, 0, cp, commit, w)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wrench(mpar, po, state, so, cp, commit, w):
     """Foam wrench on the cage (N, N.m; world axes, about its bottom-face centre) for the
     cage pose cp (m, rotation vector rad, relative to the zero-load rest pose); this
