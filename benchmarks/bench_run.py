@@ -22,6 +22,7 @@ on PYTHONPATH, interleaved with this one (the script measures, the tree is measu
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import resource
@@ -33,7 +34,11 @@ import time
 from pathlib import Path
 
 from protocols.sop import run_sop
-from solver.factory import DEFAULT
+
+try:
+    from solver.factory import DEFAULT
+except ImportError:     # a tree from before the specimen factory (the Winkler bed's days)
+    DEFAULT = None
 
 SETUPS = ("fc", "bsj")
 
@@ -45,17 +50,30 @@ def _stats(xs: list[float], sim_s: float) -> dict:
             "realtime_factor": round(sim_s / med, 1)}
 
 
-def plan_cpu(setup: str, specimen: str, repeats: int) -> dict:
+def _plan_options(specimen: str | None) -> dict:
+    """run_sop's options for a plan with nothing recorded and no trackers, as far as the
+    measured tree's run_sop has them: a tree from before the optical trackers (or the
+    specimen option) runs its plan as it was, so an old tree can be measured beside
+    today's (issue 9's host-normalised figure)."""
+    params = inspect.signature(run_sop).parameters
+    kw = {"trackers": False} if "trackers" in params else {}
+    if specimen is not None and "specimen" in params:
+        kw["specimen"] = specimen
+    return kw
+
+
+def plan_cpu(setup: str, specimen: str | None, repeats: int) -> dict:
     """CPU of the plan without recording or trackers (`run_sop(..., trackers=False)`)."""
-    run_sop(setup, specimen=specimen, trackers=False)             # warm-up
+    kw = _plan_options(specimen)
+    run_sop(setup, **kw)                                          # warm-up
     cpu, wall, sim = [], [], 0.0
     for _ in range(repeats):
         c, w = time.process_time(), time.perf_counter()
-        s = run_sop(setup, specimen=specimen, trackers=False)
+        s = run_sop(setup, **kw)
         cpu.append(time.process_time() - c)
         wall.append(time.perf_counter() - w)
         sim = s["sim_s"]
-        assert s["exit_status"] == "success", s["reason"]
+        assert s.get("exit_status", "success") == "success", s.get("reason")
     return {"sim_s": round(sim, 3), "cpu": _stats(cpu, sim), "wall": _stats(wall, sim)}
 
 
@@ -79,7 +97,10 @@ def save_poses(path: str) -> None:
 def replay(path: str, repeats: int) -> dict:
     """CPU of the specimen kernel alone (solver.dispatch.respond, compiled loop) on the
     saved poses, from a reset specimen each repeat: the macro-element and the BSJ joint
-    solve without the rig around them (a quarter the spread of the plan on a shared host)."""
+    solve without the rig around them (a quarter the spread of the plan on a shared host).
+    The saved poses are the record's encoder readings (quantised, float32), not the
+    servo positions the specimen sees in the loop: on them the BSJ joint's Newton takes
+    1.41 foam evaluations a tick against 1.04 in the loop, so its replay overstates it."""
     import numpy as np
     from numba import njit
 

@@ -4,8 +4,8 @@
 On the loading ramp, the first recorded (filtered) row at or past each force; 4 kN is
 the peak; the cage pose relative to the reference snapshot (after the pre-load), as the
 run summary reports it: subsidence (mm, descent of the cage's bottom-face centre) and
-FE rotation (deg, about y: - is into the 20 PCF half with the shipped sets). Run `python benchmarks/run_figures.py
-[--json FILE]` in a tree (A/B: with that tree as the working directory and on
+FE rotation (deg, about y: - is into the 20 PCF half with the shipped sets). Run
+`python benchmarks/run_figures.py [--json FILE]` in a tree (A/B: with that tree as the working directory and on
 PYTHONPATH), then compare the trees' files; main with the next noise seed moved these
 by 0.0009 deg and 0.0004 mm (benchmarks/results/make_run_noise_s6.json).
 """

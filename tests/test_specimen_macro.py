@@ -277,7 +277,8 @@ def test_closed_form_consistency_solve_agrees_with_a_general_solve():
                 <= 20 * eps * np.linalg.cond(ass) * cap * np.linalg.norm(ref))
         assert (np.linalg.norm(ass @ x[s] - r[s])
                 <= 20 * eps * cap * np.linalg.norm(ass, 2) * np.linalg.norm(x[s]))
-        assert z1 == pytest.approx(cy @ x, rel=20 * eps * cap, abs=20 * eps * cap * np.abs(cy) @ np.abs(x))
-        assert z2 == pytest.approx(cx @ x, rel=20 * eps * cap, abs=20 * eps * cap * np.abs(cx) @ np.abs(x))
+        tol = 20 * eps * cap
+        assert z1 == pytest.approx(cy @ x, rel=tol, abs=tol * np.abs(cy) @ np.abs(x))
+        assert z2 == pytest.approx(cx @ x, rel=tol, abs=tol * np.abs(cx) @ np.abs(x))
         checked += 1
     assert checked > 300
