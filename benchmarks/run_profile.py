@@ -75,7 +75,8 @@ def child(setup: str, repeats: int, window: str) -> None:
         run_sop(setup, trackers=False)
     cpu = (time.process_time() - c) / repeats
     t1 = time.clock_gettime(time.CLOCK_MONOTONIC)
-    Path(window).write_text(json.dumps({"start": t0, "stop": t1, "cpu_per_plan_s": cpu}))
+    Path(window).write_text(json.dumps({"start": t0, "stop": t1, "cpu_per_plan_s": cpu,
+                                        "pid": os.getpid()}))
 
 
 def profile(setup: str, repeats: int) -> dict:
@@ -91,6 +92,7 @@ def profile(setup: str, repeats: int) -> dict:
         rep = subprocess.run(["perf", "report", "-i", data, "--stdio", "--sort", "sym",
                               "--time", f"{w['start']:.6f},{w['stop']:.6f}"],
                              capture_output=True, text=True, check=True).stdout
+        Path(f"/tmp/perf-{w['pid']}.map").unlink(missing_ok=True)   # read: not needed now
     shares = {g: 0.0 for g, _ in GROUPS}
     shares["Python and the rest"] = 0.0
     for line in rep.splitlines():
