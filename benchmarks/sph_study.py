@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/sph_study.py fc 12 [--peak-n 4000] [--speedup 10]
         [--trust-um 50] [--no-adapt] [--tag NAME] [--opt FIELD=VALUE ...]
+        [--joint-friction MU] [--joint-position implant|pushrod|astm | --joint-height-mm H]
 
 e.g. `--opt momentum_form=volume` (SphOptions.momentum_form: the SPH pair force
 between the two foams' unequal particle masses).
@@ -13,6 +14,10 @@ rate steepens most, whether rotation reverses, SPH steps, re-solves, wall times
 (SPH share) and the command line. The machine is shared: wall times are as measured.
 `--no-return` ends the run after the peak hold (SOP 13's return is not part of the
 study's figures; the summary then says the run was stopped).
+The BSJ joint's options are the rig's (`vivo-bench run bsj --joint-...`); the JSON's
+`lateral` says how far the rig's x-y (held in displacement control under BSJ) moved
+from their setpoints on the ramp and peak hold (servo error, um) under the lateral
+load the foam puts on them (N).
 """
 from __future__ import annotations
 
@@ -41,6 +46,32 @@ def curve(col, weak_side):
     sub = -(rec[:, REC_CAGE + 2] - ref[2]) * 1e3
     rot = np.degrees((rec[:, REC_CAGE + 4] - ref[4]) * weak_side)
     return fz, sub, rot
+
+
+def joint_of(setup: str, joint: dict) -> dict | None:
+    """The BSJ joint the run used (position, height above the cage bottom in mm,
+    friction), as the rig builds it; None under FC."""
+    if setup != "bsj":
+        return None
+    from rig.config import load_config
+    from rig.fixtures import coupling
+    fx = coupling("bsj", load_config(), **joint)
+    return {"joint_position": fx.joint_position, "joint_height_mm": fx.joint_height_m * 1e3,
+            "joint_friction": fx.joint_friction}
+
+
+def lateral(col) -> dict:
+    """Largest servo error of the rig's AP/ML axes (pose - setpoint, um) and largest
+    lateral load (N) on the ramp and peak hold; the encoder pose's largest excursion
+    too (um). Only meaningful for axes in displacement control (BSJ: all but SI)."""
+    rec = np.vstack(col.blocks["ramp"] + col.blocks.get("peak", []))
+    out = {}
+    for ax, f in (("AP", "Fx"), ("ML", "Fy")):
+        err = rec[:, C[f"pose_{ax}"]] - rec[:, C[f"setpoint_{ax}"]]
+        out[f"max_servo_error_{ax}_um"] = float(np.max(np.abs(err)) * 1e6)
+        out[f"max_pose_{ax}_um"] = float(np.max(np.abs(rec[:, C[f"pose_{ax}"]])) * 1e6)
+        out[f"max_load_{f}_n"] = float(np.max(np.abs(rec[:, C[f"load_{f}_n"]])))
+    return out
 
 
 def at_forces(fz, sub, rot, forces=(1000.0, 2000.0, 3000.0, 4000.0)):
@@ -82,7 +113,31 @@ def code_version() -> str:
     return head + ("+" if dirty else "")
 
 
-def main(argv=None) -> int:
+def sph_options(ap, a) -> SphOptions:
+    """The SphOptions of parsed arguments `a` (bad --opt values named through `ap`)."""
+    kw = dict(resolution=a.resolution, trust_m=a.trust_um * 1e-6, trust_rad=a.trust_um * 1e-6 / 8e-3,
+              adapt=not a.no_adapt, trust_min_m=min(10e-6, a.trust_um * 1e-6),
+              trust_max_m=max(200e-6, a.trust_um * 1e-6))
+    if a.speed_fraction:
+        kw["speed_fraction"] = a.speed_fraction
+    for item in a.opt:
+        k, _, v = item.partition("=")
+        if k not in SphOptions.__dataclass_fields__:
+            ap.error(f"--opt {item}: no SphOptions field {k!r}")
+        typ = type(getattr(SphOptions(), k))
+        try:
+            kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
+        except ValueError:
+            ap.error(f"--opt {item}: {k} takes a {typ.__name__}")
+    o = SphOptions(**kw)
+    try:
+        check_options(o)        # a bad --opt value is named before the rig starts
+    except SpecimenError as exc:
+        ap.error(f"--opt: {exc}")
+    return o
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser()
     ap.add_argument("setup", choices=("fc", "bsj"))
     ap.add_argument("resolution", type=int)
@@ -100,23 +155,33 @@ def main(argv=None) -> int:
                     help="stop after the peak hold (the study's figures are all on the ramp)")
     ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
                     help="any other SphOptions field, e.g. --opt kinetic_damping=true")
+    ap.add_argument("--joint-friction", type=float, default=None, metavar="MU",
+                    help="BSJ joint friction (default the rig's 0.08)")
+    ap.add_argument("--joint-position", choices=("implant", "pushrod", "astm"), default=None,
+                    help="BSJ joint centre (default the rig's: implant)")
+    ap.add_argument("--joint-height-mm", type=float, default=None, metavar="H",
+                    help="BSJ joint centre this far above the cage bottom (mm)")
+    return ap
+
+
+def joint_options(ap, a) -> dict:
+    """The rig's BSJ joint options of parsed arguments `a` (SI)."""
+    joint = {k: v for k, v in (("joint_friction", a.joint_friction),
+                               ("joint_position", a.joint_position),
+                               ("joint_height_m", None if a.joint_height_mm is None
+                                else a.joint_height_mm * 1e-3)) if v is not None}
+    if joint and a.setup != "bsj":
+        ap.error(f"--joint-*: only with bsj (the FC weld has no joint), not {a.setup}")
+    if a.joint_position and a.joint_height_mm is not None:
+        ap.error("--joint-position and --joint-height-mm: one or the other")
+    return joint
+
+
+def main(argv=None) -> int:
+    ap = parser()
     a = ap.parse_args(argv)
-    kw = dict(resolution=a.resolution, trust_m=a.trust_um * 1e-6, trust_rad=a.trust_um * 1e-6 / 8e-3,
-              adapt=not a.no_adapt, trust_min_m=min(10e-6, a.trust_um * 1e-6),
-              trust_max_m=max(200e-6, a.trust_um * 1e-6))
-    if a.speed_fraction:
-        kw["speed_fraction"] = a.speed_fraction
-    for item in a.opt:
-        k, _, v = item.partition("=")
-        if k not in SphOptions.__dataclass_fields__:
-            ap.error(f"--opt {item}: no SphOptions field {k!r}")
-        typ = type(getattr(SphOptions(), k))
-        kw[k] = v.lower() in ("1", "true", "yes") if typ is bool else typ(v)
-    o = SphOptions(**kw)
-    try:
-        check_options(o)        # a bad --opt value is named before the rig starts
-    except SpecimenError as exc:
-        ap.error(f"--opt: {exc}")
+    joint = joint_options(ap, a)
+    o = sph_options(ap, a)
     code = code_version()       # at the start: the code this process runs
     col = Collector()
     seen = {"plan_step": None, "plan_steps": []}
@@ -149,7 +214,7 @@ def main(argv=None) -> int:
     extra = {} if a.cycle_hz is None else {"cycle_hz": a.cycle_hz}
     s = run_sop(a.setup, specimen="sph", speedup=a.speedup, peak_n=a.peak_n, subscribers=(col,),
                 **extra,
-                rig_options={"specimen_options": {"sph_options": o}}, engine_hook=hook)
+                rig_options={"specimen_options": {"sph_options": o}, **joint}, engine_hook=hook)
     wall = time.perf_counter() - t
     foam = seen["foam"]
     fz, sub, rot = curve(col, foam.weak_side)
@@ -166,6 +231,8 @@ def main(argv=None) -> int:
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
+           "lateral": lateral(col),
+           "joint": joint_of(a.setup, joint),
            "return_skipped": a.no_return,
            "code": code, "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
            "machine": "shared 2-core machine, other engineers' jobs running (wall times as measured)"}
