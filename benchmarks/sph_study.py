@@ -226,6 +226,7 @@ def main(argv=None) -> int:
            "resolve_windows": [r.windows for r in foam.records],
            "resolve_settle_steps": [r.settle_steps for r in foam.records],
            "resolve_plan_step": seen["plan_steps"],
+           "resolve_predictor_scale": [r.predictor_scale for r in foam.records],
            "jump_n": [float(abs(r.jump[2])) for r in foam.records],
            "resolve_fz_n": [float(r.wrench[2]) for r in foam.records],
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],

@@ -211,3 +211,31 @@ def test_trust_region_sizing_by_the_wrench_jump(grow_within_settle, jump_share, 
     foam._size_region(b, np.array([0.0, 0.0, jump_share * 1000.0, 0.0, 0.0, 0.0]), w)
     assert b[X_TRUST_T] == pytest.approx(factor * t0) and b[X_TRUST_R] == pytest.approx(factor * r0)
     assert foam.sph_steps == 0
+
+
+def test_a_bad_predictor_is_named():
+    from solver.errors import SpecimenError
+    from solver.sph.specimen import check_options
+    with pytest.raises(SpecimenError) as exc:
+        check_options(SphOptions(resolution=6, predictor="linear"))
+    assert "sph.predictor" in str(exc.value) and "none | increment | rigid" in str(exc.value)
+
+
+def test_the_particle_predictor_changes_how_fast_the_sph_settles_not_where():
+    """Four 40 um pushes (FC, 6 per edge): the "rigid" predictor acts at every re-solve,
+    the "increment" one from the third on (it needs two settled re-solves), at the
+    move's own size (equal moves: scale 1); the axial forces agree with the foam
+    started at rest within 4 % (as the hold pacings: the settle test's 1 % on both
+    sides plus the coarse model's contact noise; measured at most 3.2 %, the rigid
+    predictor's first push)."""
+    def run(predictor):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"),
+                  sph_options=SphOptions(resolution=6, predictor=predictor))
+        f = [sp.respond(np.array([0, 0, -d, 0, 0, 0.0]))[2] for d in (4e-5, 8e-5, 1.2e-4, 1.6e-4)]
+        return np.array(f), [r.predictor_scale for r in sp.foam.records]
+    f0, s0 = run("none")
+    assert s0 == [0.0] * 4
+    for predictor, scales in (("rigid", [1.0] * 4), ("increment", [0.0, 0.0, 1.0, 1.0])):
+        f, s = run(predictor)
+        assert s == pytest.approx(scales, rel=1e-9)
+        assert f == pytest.approx(f0, rel=0.04)

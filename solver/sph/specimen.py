@@ -67,6 +67,13 @@ BYTES_PER_PARTICLE = 4096
 #: Lever (m) that puts rotations on the scale of translations (the cage's half
 #: length): secant updates and move lengths use translation + LEVER x rotation.
 LEVER_M = 8e-3
+#: SphOptions.predictor's values.
+PREDICTORS = ("none", "increment", "rigid")
+#: The "increment" predictor acts only where this move and the last one point the
+#: same way (cosine of the lever-scaled moves at least this) and the move is at most
+#: PREDICT_MAX_SCALE times the last one: elsewhere the last increment says little.
+PREDICT_MIN_COSINE = 0.8
+PREDICT_MAX_SCALE = 3.0
 
 
 @dataclass(frozen=True)
@@ -145,6 +152,18 @@ class SphOptions:
                                          # time while it stays clear (`cage_clearance`)
     cage_edge_radius_m: float = 0.0      # the cage's edges and corners rounded (0: sharp;
                                          # machined cages 0.2-1 mm; the study's factor)
+    predictor: str = "none"              # at a re-solve, give the foam's particles the
+                                         # displacement the last settled re-solve's
+                                         # particle increment predicts for this cage move
+                                         # ("increment": that increment scaled by the
+                                         # move's projection on the last move, as a
+                                         # velocity over the move, taken out again at
+                                         # its end), so the hold starts nearer the new
+                                         # equilibrium; "rigid": the cage's rigid motion,
+                                         # blended out linearly with depth to the bottom
+                                         # wall and with distance outside the cage's
+                                         # footprint (over a quarter edge); "none": the
+                                         # foam starts at rest
     momentum_form: str = "mass"          # the pair force between particles of unequal
                                          # mass (solver/sph/defaults.toml): "mass" or
                                          # "volume" (Hu & Adams). The two foams differ
@@ -178,6 +197,8 @@ def check_options(o: SphOptions) -> None:
         raise SpecimenError("sph.unload_share", o.unload_share, "(0, 1] of the peak load")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
         raise SpecimenError("sph.trust_m", o.trust_m, f"[{o.trust_min_m:g}, {o.trust_max_m:g}] m")
+    if o.predictor not in PREDICTORS:
+        raise SpecimenError("sph.predictor", o.predictor, " | ".join(PREDICTORS))
     if o.momentum_form not in MOMENTUM_FORMS:
         raise SpecimenError("--momentum-form", o.momentum_form, " | ".join(MOMENTUM_FORMS))
     r_max = 0.49 * min(CAGE_SIZE_M)
@@ -286,6 +307,7 @@ class ResolveRecord:
     ke_ratio: float
     wall_s: float
     settle_steps: int = 0
+    predictor_scale: float = 0.0         # the last increment's share given to the foam (-)
 
 
 @dataclass
@@ -354,6 +376,13 @@ class SphFoam:
         # out of contact: the last in-contact tangent and trust radii, kept for the
         # re-solve that meets the foam again (None while in contact)
         self._free = None
+        # the predictor: particle positions by pid after the last settled in-contact
+        # re-solve and the cage pose there; the particle increment and cage move (m, rad)
+        # from the one before
+        self._settled = None
+        self._increment = None
+        self._predicted = 0.0
+        self._x_mean = None               # the last hold window's mean positions, by pid
 
     def _path(self, t: float):
         """Prescribed cage pose at SPH time t: linear from _from to _to over [_t0, _t1]."""
@@ -424,9 +453,12 @@ class SphFoam:
             K, trust_t, trust_r = self._free
             block[X_TRUST_T], block[X_TRUST_R] = trust_t, trust_r
             self._free = None
+        field = None if o.predictor == "none" or reentry else \
+            self._prediction(cage_pose) if o.predictor == "increment" else \
+            self._rigid_prediction(cage_pose)
         try:
             with self.sim.threads():        # one thread switch per re-solve, not per step
-                w, windows, ke = self._equilibrate(cage_pose)
+                w, windows, ke = self._equilibrate(cage_pose, field)
         except SimulationError as err:
             self.diagnosis = f"SPH solve failed at cage pose {np.round(cage_pose, 7).tolist()}: {err}"
             block[X_FAILED] = 1.0
@@ -438,10 +470,13 @@ class SphFoam:
             if clear > 0.0:
                 # the foam let go of the cage in this move (lift-off)
                 self._free = (K, float(block[X_TRUST_T]), float(block[X_TRUST_R]))
+                self._settled = self._increment = None      # out of contact: nothing to predict
                 self._fly(block, cage_pose, clear)
                 self._notify(self._record(cage_pose, w, jump, self.sim.steps - steps0, windows,
                                           ke, t_wall))
                 return
+        if o.predictor == "increment":
+            self._remember(cage_pose, reentry)
         if not reentry:
             K = secant_update(K, cage_pose - p_old, -(w - w_old))
         block[X_P0:X_P0 + 6] = cage_pose
@@ -467,7 +502,9 @@ class SphFoam:
         wall = time.perf_counter() - t_wall
         self.wall_s += wall
         rec = ResolveRecord(pose.copy(), w.copy(), jump, steps, windows, ke, wall,
-                            self.sim.steps - self._settle_from if steps else 0)
+                            self.sim.steps - self._settle_from if steps else 0,
+                            self._predicted if steps else 0.0)
+        self._predicted = 0.0
         self.records.append(rec)
         return rec
 
@@ -523,9 +560,88 @@ class SphFoam:
             self._force_fraction = min(max(self._force_fraction * f, lo),
                                        o.trust_force_max_fraction)
 
-    def _equilibrate(self, target: np.ndarray) -> tuple[np.ndarray, int, float]:
+    def _remember(self, pose: np.ndarray, reentry: bool) -> None:
+        """Keep the settled particle positions (by pid: the last hold window's mean,
+        which the foam's residual vibration averages out of, as the settle test's
+        wrench) and the cage pose of this re-solve, and the increment from the last
+        one (none across a re-entry)."""
+        x = self._x_mean
+        if x is None:
+            return
+        if self._settled is not None and not reentry:
+            x0, pose0 = self._settled
+            self._increment = (x - x0, pose - pose0)
+        else:
+            self._increment = None
+        self._settled = (x, pose.copy())
+
+    def _prediction(self, target: np.ndarray):
+        """The predicted particle displacement (n x 3, m, by pid) for the cage's move
+        to `target`: the last increment scaled by the move's projection on the last
+        move (lever-scaled), None where the two moves differ in direction
+        (PREDICT_MIN_COSINE) or size (PREDICT_MAX_SCALE)."""
+        if self._increment is None:
+            return None
+        du, s_last = self._increment
+        if du.shape[0] != self.sim.p.n:
+            return None
+        d = np.array([1.0, 1.0, 1.0, LEVER_M, LEVER_M, LEVER_M])
+        cur = np.concatenate([self.body.position, rotation_log(self.body.rotation)])
+        a, b = (target - cur) * d, s_last * d
+        nb2 = float(b @ b)
+        na = float(np.linalg.norm(a))
+        if not (nb2 > 0.0 and na > 0.0):
+            return None
+        scale = float(a @ b) / nb2
+        if float(a @ b) < PREDICT_MIN_COSINE * na * math.sqrt(nb2) or scale > PREDICT_MAX_SCALE:
+            return None
+        self._predicted = scale
+        return scale * du
+
+    def _rigid_prediction(self, target: np.ndarray) -> np.ndarray | None:
+        """The cage's rigid displacement from where it is to `target` at each particle
+        (n x 3, m, by pid), times a weight: 1 at the cage's bottom face falling
+        linearly to 0 at the foam's bottom (the fixed wall), and outside the cage's
+        footprint falling linearly to 0 a quarter edge away: the confined column's
+        elastic field under a rigid punch, smooth, with no history to carry noise."""
+        p = self.sim.p
+        cur_p = self.body.position
+        R0 = self.body.rotation
+        R1 = rotation_exp(target[3:])
+        rel = p.x - cur_p
+        u = (target[:3] - cur_p) + rel @ (R1 @ R0.T - np.eye(3)).T
+        local = rel @ R0                       # particle in the cage frame
+        a, b, _ = CAGE_SIZE_M
+        out = np.hypot(np.maximum(np.abs(local[:, 0]) - 0.5 * a, 0.0),
+                       np.maximum(np.abs(local[:, 1]) - 0.5 * b, 0.0))
+        z_bot = -self.options.edge_m
+        depth = np.clip((p.x[:, 2] - z_bot) / max(cur_p[2] - z_bot, 1e-9), 0.0, 1.0)
+        wgt = depth * np.clip(1.0 - out / (0.25 * self.options.edge_m), 0.0, 1.0)
+        field = np.empty_like(u)
+        field[p.pid] = u * wgt[:, None]
+        self._predicted = 1.0
+        return field
+
+    def _inject(self, field_by_pid: np.ndarray, gain: float) -> None:
+        """Add `gain` x the field (by pid; m/s after the gain) to the particle
+        velocities, the kinetic energy it adds counted as energy put in (the blow-up
+        test compares the kinetic energy with that)."""
+        sim = self.sim
+        p = sim.p
+        v0 = p.v.copy()
+        p.v += gain * field_by_pid[p.pid]
+        dke = 0.5 * float(np.sum(p.mass[:, None] * (p.v ** 2 - v0 ** 2)))
+        sim.kinetic_j = max(sim.kinetic_j + dke, 0.0)
+        sim.energy_in_j += max(dke, 0.0)
+
+    def _equilibrate(self, target: np.ndarray, field=None) -> tuple[np.ndarray, int, float]:
         """Move the SPH cage to `target` at the quasi-static pace, then hold until the
-        window-mean wrench settles; returns (wrench, windows, KE ratio at the end)."""
+        window-mean wrench settles; returns (wrench, windows, KE ratio at the end).
+
+        `field` (n x 3, m, by pid): a predicted particle displacement for this move,
+        given to the particles as a velocity over the move (sized so that with the
+        move's mass-proportional damping they travel the field) and taken out at its
+        end, so only what the foam's stresses and contacts did to it remains."""
         o = self.options
         sim = self.sim
         cur = np.concatenate([self.body.position, rotation_log(self.body.rotation)])
@@ -542,12 +658,23 @@ class SphFoam:
             else math.inf
         acc = np.zeros(6)
         n = 0
+        duration = self._t1 - self._t0
+        if field is not None and duration > 0.0:
+            # v0 (1 - exp(-c T)) / c = field: the damped velocity's path over the move
+            cT = sim.damping_per_s * duration
+            gain = (sim.damping_per_s / -math.expm1(-cT)) if cT > 1e-12 else 1.0 / duration
+            self._inject(field, gain)
+        else:
+            field = None
         while sim.t < self._t1:
             tail = sim.t >= tail_from
             sim.step()
             if tail:
                 acc += self.body.wrench_about(self.body.position)
                 n += 1
+        if field is not None:
+            # what is left of the given velocity after the move's damping
+            self._inject(field, -gain * math.exp(-sim.damping_per_s * duration))
         self._settle_from = sim.steps
         prev = acc / n if n else None
         w = np.zeros(6)
@@ -575,6 +702,8 @@ class SphFoam:
         damping: the largest at a kinetic-energy peak in the window)."""
         sim = self.sim
         acc = np.zeros(6)
+        track = self.options.predictor == "increment"
+        xacc = np.zeros_like(sim.p.x) if track else None
         n = 0
         t_end = sim.t + duration
         rising = False
@@ -583,6 +712,8 @@ class SphFoam:
         while sim.t < t_end:
             sim.step()
             acc += self.body.wrench_about(self.body.position)
+            if track:
+                xacc[sim.p.pid] += sim.p.x
             n += 1
             ke = sim.kinetic_j
             if self.options.kinetic_damping:
@@ -596,6 +727,8 @@ class SphFoam:
                 else:
                     rising = ke > ke_prev
             ke_prev = ke
+        if track:
+            self._x_mean = xacc / max(n, 1)
         # with kinetic damping the ratio at the window's end is zero by construction:
         # report the largest one seen at a peak instead
         return acc / max(n, 1), max(ratio, sim.ke_ratio())
