@@ -251,7 +251,8 @@ def sph_band(args) -> int:
                      f"hold; cage pose relative to the reference after the pre-load, rotation "
                      f"positive into the 20 PCF foam; servo error = encoder pose - setpoint of "
                      f"the axes held in displacement control; held = the rig's other five "
-                     f"axes held exactly; code {sph_study.code_version()})", table)
+                     f"axes held exactly; assembled by {sph_study.code_version()}, each "
+                     f"run's code in its JSON)", table)
     png = (folder if args.out_dir else ROOT / "docs") / f"{name}.png"
     figure(done, png, res)
     print(out, png)
@@ -266,8 +267,10 @@ def figure(done, png: Path, res: int) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0), constrained_layout=True)
     mus = [c for c, _ in done if c["name"].endswith("_implant")]
     hs = [c for c, _ in done if "_h" in c["name"]]
-    reds = dict(zip((c["name"] for c in mus), plt.cm.Reds(np.linspace(0.45, 0.95, max(len(mus), 1)))))
-    blues = dict(zip((c["name"] for c in hs), plt.cm.Blues(np.linspace(0.55, 0.95, max(len(hs), 1)))))
+    reds = dict(zip((c["name"] for c in mus),
+                    plt.cm.Reds(np.linspace(0.45, 0.95, max(len(mus), 1)))))
+    blues = dict(zip((c["name"] for c in hs),
+                     plt.cm.Blues(np.linspace(0.55, 0.95, max(len(hs), 1)))))
     for c, d in done:
         cu = d["curve"]
         f = np.asarray(cu["fz_n"]) / 1e3
@@ -281,8 +284,8 @@ def figure(done, png: Path, res: int) -> None:
             style = dict(color=reds[c["name"]],
                          label=f"BSJ mu_j {j['joint_friction']:.2f}, joint 10 mm (implant)")
         else:
-            style = dict(color=blues[c["name"]],
-                         label=f"BSJ mu_j {j['joint_friction']:.2f}, joint {j['joint_height_mm']:g} mm")
+            style = dict(color=blues[c["name"]], label=f"BSJ mu_j {j['joint_friction']:.2f}, "
+                                                       f"joint {j['joint_height_mm']:g} mm")
         style.setdefault("lw", 1.4)
         axes[0].plot(f, cu["subsidence_mm"], **style)
         axes[1].plot(f, cu["rotation_deg"], **style)
