@@ -223,7 +223,8 @@ def sph_band(args) -> int:
     table = []
     for c, d in done:
         j = d.get("joint") or {}
-        lat = d.get("lateral") or {}
+        # servo error only where AP/ML are in displacement control (BSJ; FC holds zero load)
+        lat = (d.get("lateral") or {}) if c["setup"] == "bsj" else {}
         for key, v in d["at"].items():
             steep = d.get("rotation_steepens_at_n")
             table.append({

@@ -232,7 +232,7 @@ def main(argv=None) -> int:
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
-           "lateral": lateral(col),
+           "lateral": lateral(col) if a.setup == "bsj" else None,   # FC: AP/ML in force control
            "joint": joint_of(a.setup, joint),
            "return_skipped": a.no_return,
            "code": code, "sph_options": {k: getattr(o, k) for k in o.__dataclass_fields__},
