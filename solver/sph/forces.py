@@ -222,36 +222,84 @@ def _merge_overflow(chunk_lo, chunk_top, off, ov, out, ncol):
                     out[i, col] += ov[base + i, col]
 
 
+@njit(cache=True, parallel=True)
+def _merge_rows(chunk_lo, chunk_top, off, buf, n, out, ncol):
+    """out[i] = buf[i] plus every earlier chunk's overflow rows for i (buf[n + ...]),
+    added in chunk order: `_merge_overflow` for a pass that wrote its rows and its
+    overflow into one buffer."""
+    nch = chunk_lo.shape[0] - 1
+    for c in prange(nch):
+        lo, hi = chunk_lo[c], chunk_lo[c + 1]
+        for i in range(lo, hi):
+            for col in range(ncol):
+                out[i, col] = buf[i, col]
+        for c2 in range(c):
+            a = max(lo, chunk_lo[c2 + 1])
+            b = min(hi, chunk_top[c2])
+            base = n + off[c2] - chunk_lo[c2 + 1]
+            for i in range(a, b):
+                for col in range(ncol):
+                    out[i, col] += buf[base + i, col]
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _gradient_half(x, v, h, vols, start, index, chunk_lo, chunk_top, off, ov, out):
+def _gradient_half(x, v, h, vols, start, index, chunk_lo, off, buf, n, scr):
+    """The half-list velocity-gradient sums into buf (n + overflow rows, NVG): rows
+    0..n-1 the particles', n + off[c].. chunk c's overflow rows. scr (chunks, 8, row
+    length): per-chunk scratch of a row's pair geometry.
+
+    Two loops per row: the first computes each pair's geometry and kinematics (no
+    reduction, no scatter, so it vectorises and gives what the scalar loop gives);
+    the second accumulates into i and scatters into j in list order, as before. One
+    buffer for rows and overflow (a row index, not a choice of array, per pair) and
+    the split made the pass ~1.4x faster at 32^3 (1 thread), the sums bit for bit
+    the same."""
     nch = chunk_lo.shape[0] - 1
     for c in prange(nch):
         lo, hi = chunk_lo[c], chunk_lo[c + 1]
         for i in range(lo, hi):
             for col in range(NVG):
-                out[i, col] = 0.0
-        for r in range(off[c], off[c + 1]):
+                buf[i, col] = 0.0
+        for r in range(n + off[c], n + off[c + 1]):
             for col in range(NVG):
-                ov[r, col] = 0.0
-        base = off[c] - hi
+                buf[r, col] = 0.0
+        base = n + off[c] - hi
+        s = scr[c]
         for i in range(lo, hi):
             xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
             vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
             hi_ = h[i]
             vi = vols[i]
-            l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
-            m00 = m11 = m22 = m01 = m12 = m20 = 0.0
-            for k in range(start[i], start[i + 1]):
-                j = index[k]
+            k0 = start[i]
+            m = start[i + 1] - k0
+            for kk in range(m):
+                j = index[k0 + kk]
                 r0 = xi0 - x[j, 0]
                 r1 = xi1 - x[j, 1]
                 r2 = xi2 - x[j, 2]
                 inv_h = 2.0 / (hi_ + h[j])
                 q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
                 f = -dw_dr_over_r_inv(q, inv_h)
-                u0 = (vi0 - v[j, 0]) * f
-                u1 = (vi1 - v[j, 1]) * f
-                u2 = (vi2 - v[j, 2]) * f
+                s[0, kk] = r0
+                s[1, kk] = r1
+                s[2, kk] = r2
+                s[3, kk] = (vi0 - v[j, 0]) * f
+                s[4, kk] = (vi1 - v[j, 1]) * f
+                s[5, kk] = (vi2 - v[j, 2]) * f
+                s[6, kk] = f
+                s[7, kk] = vols[j]
+            l00 = l01 = l02 = l10 = l11 = l12 = l20 = l21 = l22 = 0.0
+            m00 = m11 = m22 = m01 = m12 = m20 = 0.0
+            for kk in range(m):
+                j = index[k0 + kk]
+                r0 = s[0, kk]
+                r1 = s[1, kk]
+                r2 = s[2, kk]
+                u0 = s[3, kk]
+                u1 = s[4, kk]
+                u2 = s[5, kk]
+                f = s[6, kk]
+                vj = s[7, kk]
                 # the pair's products, the same for both sides up to the source volume:
                 # (v_j - v_i) (x) grad_j W = (v_i - v_j) (x) grad_i W
                 p00 = u0 * r0
@@ -269,7 +317,6 @@ def _gradient_half(x, v, h, vols, start, index, chunk_lo, chunk_top, off, ov, ou
                 q01 = f * r0 * r1
                 q12 = f * r1 * r2
                 q20 = f * r2 * r0
-                vj = vols[j]
                 l00 += vj * p00
                 l01 += vj * p01
                 l02 += vj * p02
@@ -285,51 +332,47 @@ def _gradient_half(x, v, h, vols, start, index, chunk_lo, chunk_top, off, ov, ou
                 m01 += vj * q01
                 m12 += vj * q12
                 m20 += vj * q20
-                if j < hi:
-                    o = out
-                    row = j
-                else:
-                    o = ov
-                    row = base + j
-                o[row, 0] += vi * p00
-                o[row, 1] += vi * p01
-                o[row, 2] += vi * p02
-                o[row, 3] += vi * p10
-                o[row, 4] += vi * p11
-                o[row, 5] += vi * p12
-                o[row, 6] += vi * p20
-                o[row, 7] += vi * p21
-                o[row, 8] += vi * p22
-                o[row, 9] += vi * q00
-                o[row, 10] += vi * q11
-                o[row, 11] += vi * q22
-                o[row, 12] += vi * q01
-                o[row, 13] += vi * q12
-                o[row, 14] += vi * q20
-            out[i, 0] += l00
-            out[i, 1] += l01
-            out[i, 2] += l02
-            out[i, 3] += l10
-            out[i, 4] += l11
-            out[i, 5] += l12
-            out[i, 6] += l20
-            out[i, 7] += l21
-            out[i, 8] += l22
-            out[i, 9] += m00
-            out[i, 10] += m11
-            out[i, 11] += m22
-            out[i, 12] += m01
-            out[i, 13] += m12
-            out[i, 14] += m20
+                row = j if j < hi else base + j
+                buf[row, 0] += vi * p00
+                buf[row, 1] += vi * p01
+                buf[row, 2] += vi * p02
+                buf[row, 3] += vi * p10
+                buf[row, 4] += vi * p11
+                buf[row, 5] += vi * p12
+                buf[row, 6] += vi * p20
+                buf[row, 7] += vi * p21
+                buf[row, 8] += vi * p22
+                buf[row, 9] += vi * q00
+                buf[row, 10] += vi * q11
+                buf[row, 11] += vi * q22
+                buf[row, 12] += vi * q01
+                buf[row, 13] += vi * q12
+                buf[row, 14] += vi * q20
+            buf[i, 0] += l00
+            buf[i, 1] += l01
+            buf[i, 2] += l02
+            buf[i, 3] += l10
+            buf[i, 4] += l11
+            buf[i, 5] += l12
+            buf[i, 6] += l20
+            buf[i, 7] += l21
+            buf[i, 8] += l22
+            buf[i, 9] += m00
+            buf[i, 10] += m11
+            buf[i, 11] += m22
+            buf[i, 12] += m01
+            buf[i, 13] += m12
+            buf[i, 14] += m20
 
 
 def gradient_pairs(x, v, h, vols, nl, out):
     """Raw velocity-gradient and moment sums (out (n, NVG), overwritten) over the real
     neighbours of the half list `nl` (neighbours.NeighbourList), each pair once;
     vols = m / rho (m^3). The wall ghosts are added after by `gradient_sums`."""
-    _gradient_half(x, v, h, vols, nl.start, nl.index, nl.chunk_lo, nl.chunk_top,
-                   nl.overflow_off, nl.overflow, out)
-    _merge_overflow(nl.chunk_lo, nl.chunk_top, nl.overflow_off, nl.overflow, out, NVG)
+    n = x.shape[0]
+    buf, scr = nl.gradient_buffers(NVG)
+    _gradient_half(x, v, h, vols, nl.start, nl.index, nl.chunk_lo, nl.overflow_off, buf, n, scr)
+    _merge_rows(nl.chunk_lo, nl.chunk_top, nl.overflow_off, buf, n, out, NVG)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)

@@ -23,7 +23,7 @@ is fixed, not the thread count, so results do not depend on the number of thread
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
@@ -250,7 +250,8 @@ class NeighbourList:
 
     chunk_lo, chunk_top, overflow_off: the scatter layout (`overflow_layout`);
     overflow: scratch rows (overflow_off[-1], NVG) the pair passes write into;
-    cells, cstart, dims, cell_size: the build's cell grid (for the movers' check)."""
+    cells, cstart, dims, cell_size: the build's cell grid (for the movers' check).
+    `gradient_buffers` holds the velocity-gradient pass's buffers, made on first use."""
 
     start: np.ndarray
     index: np.ndarray
@@ -266,6 +267,19 @@ class NeighbourList:
     cstart: np.ndarray
     dims: np.ndarray
     cell_size: float
+    _buffers: dict = field(default_factory=dict, repr=False)
+
+    def gradient_buffers(self, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """Scratch of a pair pass that writes rows and overflow into one buffer
+        (forces._gradient_half): (n + overflow rows, width) sums and (chunks, 8, longest
+        row) pair geometry, made once per list and `width`."""
+        if width not in self._buffers:
+            n = self.start.size - 1
+            longest = int(np.diff(self.start).max()) if n else 0
+            self._buffers[width] = (
+                np.empty((n + int(self.overflow_off[-1]), width)),
+                np.empty((self.chunk_lo.size - 1, 8, max(1, longest))))
+        return self._buffers[width]
 
     def needs_rebuild(self, h_max: float, max_disp: float, x: np.ndarray | None = None,
                       h: np.ndarray | None = None, walls: tuple | None = None,
