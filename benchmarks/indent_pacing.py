@@ -34,7 +34,8 @@ from solver.sph.pacing import FIXED, PACINGS, Pacing
 
 OUT = Path(__file__).parent / "results"
 UNITS = ("tip -, resolution per 10 mm, marrow_fraction -, seed -, pacing -, ke_target -, "
-         "depth mm, ramp_force N, hold_force N, increment_max_ke_ratio -, increment_mean_ke_ratio -, "
+         "depth mm, ramp_force N, hold_force N, increment_ke_work_ratio -, increment_max_ke_ratio -, "
+         "increment_mean_ke_ratio -, "
          "ramp_s s, "
          "peak_force N, max_ke_ratio -, min_pace_factor -, sph_steps -, wall s, load_1min -")
 
@@ -51,6 +52,21 @@ def parse_case(text: str) -> tuple:
         raise SystemExit(f"indent_pacing.py: CASE {text!r}: tip in {drivers.TIPS}, resolution "
                          f">= 1, marrow fraction in [0, 1), pacing in {PACINGS}")
     return tip, res, frac, seed, pacing
+
+
+def increment_rows(r, base: dict, wall: float, load: float) -> list[dict]:
+    """One table row per increment of an indentation result `r` (drivers.RunResult):
+    `base`'s columns, then the increment's forces (N), its quasi-static figures (-:
+    solver/sph/quasi_static.py, and the sample KE/IE), and the run's."""
+    return [{**base, "depth_mm": inc["depth_mm"], "ramp_force_n": inc["ramp_force_n"],
+             "hold_force_n": inc["hold_force_n"],
+             "increment_ke_work_ratio": inc.get("ke_work_ratio", ""),
+             "increment_max_ke_ratio": inc.get("max_ke_ratio", ""),
+             "increment_mean_ke_ratio": inc.get("mean_ke_ratio", ""),
+             "ramp_s": inc["ramp_s"], "peak_force_n": r.peak_force_n,
+             "max_ke_ratio": r.max_ke_ratio, "min_pace_factor": r.pacing["min_factor_used"],
+             "sph_steps": r.sim.steps, "wall_s": wall, "load_1min": load}
+            for inc in r.increments]
 
 
 def main(argv=None) -> int:
@@ -75,15 +91,7 @@ def main(argv=None) -> int:
         name = f"{tip}_{res}_{frac:g}_{seed}_{mode}"
         base = {"tip": tip, "resolution": res, "marrow_fraction": frac, "seed": seed,
                 "pacing": mode, "ke_target": pacing.ke_target if mode == "energy" else ""}
-        for inc in r.increments:
-            rows.append({**base, "depth_mm": inc["depth_mm"], "ramp_force_n": inc["ramp_force_n"],
-                         "hold_force_n": inc["hold_force_n"],
-                         "increment_max_ke_ratio": inc.get("max_ke_ratio", ""),
-                         "increment_mean_ke_ratio": inc.get("mean_ke_ratio", ""),
-                         "ramp_s": inc["ramp_s"], "peak_force_n": r.peak_force_n,
-                         "max_ke_ratio": r.max_ke_ratio,
-                         "min_pace_factor": r.pacing["min_factor_used"],
-                         "sph_steps": r.sim.steps, "wall_s": wall, "load_1min": load})
+        rows += increment_rows(r, base, wall, load)
         runs.append({**base, "name": name, "momentum_form": r.sim.num.momentum_form,
                      "peak_force_n": r.peak_force_n, "max_ke_ratio": r.max_ke_ratio,
                      "sph_steps": r.sim.steps, "wall_s": wall, "load_1min_after": load,

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.indent_pacing import increment_rows
+from benchmarks.results_csv import write_rows
 from solver.sph import drivers
 from solver.sph.geometry import indentation_prism
 from solver.sph.mixing import SC_SITE_THRESHOLD, connectivity
@@ -48,8 +50,10 @@ CONN_UNITS = {"bone_share_target": "-", "resolution": "per 10 mm", "seed": "-",
               "bone_neighbours": "-"}
 INDENT_UNITS = {"tip": "-", "marrow_fraction": "-", "bone_share": "-", "resolution": "per 10 mm",
                 "seed": "-", "particles": "-", "depth_mm": "mm", "ramp_force_n": "N",
-                "hold_force_n": "N", "peak_force_n": "N", "max_ke_ratio": "-",
-                "sph_steps": "-", "wall_s": "s"}
+                "hold_force_n": "N", "increment_ke_work_ratio": "-", "increment_max_ke_ratio": "-",
+                "increment_mean_ke_ratio": "-", "ramp_s": "s", "peak_force_n": "N",
+                "max_ke_ratio": "-", "min_pace_factor": "-", "sph_steps": "-", "wall_s": "s",
+                "load_1min": "-"}
 
 
 def connectivity_rows(seeds: int) -> list[dict]:
@@ -72,15 +76,15 @@ def connectivity_rows(seeds: int) -> list[dict]:
 
 
 def write_csv(path: Path, made_by: str, units: dict, rows: list[dict]) -> None:
-    with path.open("w", newline="") as fh:
-        fh.write(f"# made by: {made_by}\n")
-        w = csv.writer(fh)
-        w.writerow([f"{k} ({u})" for k, u in units.items()])
-        for r in rows:
-            w.writerow([r[k] for k in units])
+    """benchmarks/results_csv.py's table: the units in the made-by line, plain column names."""
+    unit_text = ", ".join(f"{k} {u}" for k, u in units.items())
+    write_rows(path, f"{made_by}; units: {unit_text}",
+               [{k: r.get(k, "") for k in units} for r in rows])
 
 
 def read_csv(path: Path) -> list[dict]:
+    """The rows of a table written by write_csv (or by the older writer, whose header
+    carried the units as "name (unit)"), as strings."""
     if not path.exists():
         return []
     with path.open() as fh:
@@ -90,16 +94,39 @@ def read_csv(path: Path) -> list[dict]:
     return [dict(zip(head, r)) for r in rd]
 
 
-def indent_runs(cases, resolutions, seeds):
-    """(tip, marrow fraction, resolution, seed): the all-bone reference (fraction 0,
-    seed 0) first at each resolution, then each case's seeds."""
+def indent_runs(cases, resolutions, seeds, reference=True):
+    """(tip, marrow fraction, resolution, seed): at each resolution seed by seed, every
+    case per seed, then (with `reference`) the all-bone prism (fraction 0, seed 0) under
+    each tip: the study's runs first and the cases side by side, so a queue cut short by
+    the clock has every case at as many seeds as it could."""
     out = []
     for n in resolutions:
-        for tip in sorted({t for t, _ in cases}):
-            out.append((tip, 0.0, n, 0))
-        for tip, f in cases:
-            out += [(tip, f, n, s) for s in range(seeds)]
+        out += [(tip, f, n, s) for s in range(seeds) for tip, f in cases]
+    if reference:
+        out += [(tip, 0.0, n, 0) for n in resolutions for tip in sorted({t for t, _ in cases})]
     return out
+
+
+def run_record(r, tip: str, f: float, n: int, seed: int, wall: float) -> dict:
+    """One run's sampled history and its 10 mm field snapshot (positions, material), SI
+    with the unit in each key, so a quasi-static test or a contact check can be
+    evaluated afterwards without rerunning."""
+    h = r.history
+    rec = {"tip": tip, "marrow_fraction": f, "resolution": n, "seed": seed, "wall_s": wall,
+           "time_s": list(map(float, h.time_s)), "depth_m": list(map(float, h.depth_m)),
+           "force_n": list(map(float, h.force_n)), "kinetic_j": list(map(float, h.kinetic_j)),
+           "internal_j": list(map(float, h.internal_j)),
+           "pace_factor": [float(v) for v in r.pacing["factor"]],
+           "pace_factor_time_s": [float(v) for v in r.pacing["factor_time_s"]],
+           "increments": r.increments, "snapshots": []}
+    for sn in r.snapshots:
+        b = sn.body
+        rec["snapshots"].append({
+            "depth_m": sn.depth_m, "time_s": sn.time_s, "spacing_m": sn.spacing_m,
+            "position_m": np.round(sn.fields["position"], 9).tolist(),
+            "material_id": sn.fields["material_id"].astype(int).tolist(),
+            "body_position_m": None if b is None else np.asarray(b.position).tolist()})
+    return rec
 
 
 def figure(rows: list[dict], path: Path) -> None:
@@ -142,6 +169,8 @@ def main(argv=None) -> int:
                     help="tip:marrow_fraction pairs (the study's 18 %% and 28 %% bone)")
     ap.add_argument("--tag", default="")
     ap.add_argument("--connectivity-only", action="store_true")
+    ap.add_argument("--no-reference", action="store_true",
+                    help="skip the all-bone prism's runs (made last otherwise)")
     a = ap.parse_args(argv)
     cmd = "benchmarks/marrow_study.py " + " ".join(argv if argv is not None else sys.argv[1:])
     tag = f"_{a.tag}" if a.tag else ""
@@ -166,32 +195,36 @@ def main(argv=None) -> int:
     rows = read_csv(table)
     done = {(r["tip"], float(r["marrow_fraction"]), int(r["resolution"]), int(r["seed"]))
             for r in rows}
-    todo = [r for r in indent_runs(cases, resolutions, a.seeds) if r not in done]
-    meta = {"command": cmd, "bone": BONE, "load_average": [], "runs": [],
-            "pacing": drivers.Pacing().as_dict()}
+    todo = [r for r in indent_runs(cases, resolutions, a.seeds, not a.no_reference)
+            if r not in done]
+    runs_dir = OUT / f"marrow_runs{tag}"
+    meta_path = OUT / f"marrow_indent{tag}.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() and rows else {"runs": []}
+    meta.update({"command": cmd, "bone": BONE, "pacing": drivers.Pacing().as_dict(),
+                 "histories": str(runs_dir.relative_to(OUT.parent.parent))})
     for k, (tip, f, n, seed) in enumerate(todo):
         t0 = time.perf_counter()
         r = drivers.indent(tip, BONE, f, seed, resolution=n)
         wall = time.perf_counter() - t0
+        load = os.getloadavg()[0]
         mats = r.sim.p.mat
         share = float(np.mean(mats == 0))
-        for inc in r.increments:
-            rows.append({"tip": tip, "marrow_fraction": f, "bone_share": share, "resolution": n,
-                         "seed": seed, "particles": int(mats.size),
-                         "depth_mm": inc["depth_mm"], "ramp_force_n": inc["ramp_force_n"],
-                         "hold_force_n": inc["hold_force_n"], "peak_force_n": r.peak_force_n,
-                         "max_ke_ratio": r.max_ke_ratio, "sph_steps": r.sim.steps,
-                         "wall_s": wall})
+        rows += increment_rows(r, {"tip": tip, "marrow_fraction": f, "bone_share": share,
+                                   "resolution": n, "seed": seed, "particles": int(mats.size)},
+                               wall, load)
         write_csv(table, cmd, INDENT_UNITS, rows)
-        meta["load_average"].append(os.getloadavg()[0])
+        runs_dir.mkdir(exist_ok=True)
+        (runs_dir / f"{tip}_{f:g}_{n}_s{seed}.json").write_text(
+            json.dumps(run_record(r, tip, f, n, seed, wall)))
         meta["runs"].append({"tip": tip, "marrow_fraction": f, "resolution": n, "seed": seed,
-                             "wall_s": wall, "peak_force_n": r.peak_force_n,
+                             "wall_s": wall, "load_1min": load, "peak_force_n": r.peak_force_n,
+                             "momentum_form": r.sim.num.momentum_form,
                              "min_pace_factor": r.pacing["min_factor_used"]})
+        meta_path.write_text(json.dumps(meta, indent=1))
         print(f"[{k + 1}/{len(todo)}] {tip} marrow {f} res {n} seed {seed}: peak "
               f"{r.peak_force_n:.0f} N, {wall:.0f} s", file=sys.stderr, flush=True)
     if rows:
         figure(rows, OUT / f"marrow_indent{tag}.png")
-        (OUT / f"marrow_indent{tag}.json").write_text(json.dumps(meta, indent=1))
     return 0
 
 

@@ -62,11 +62,6 @@ def register(sub) -> None:
     p.set_defaults(func=_indent)
 
 
-#: A run whose kinetic / internal energy ratio (past the first increment's start)
-#: exceeds this is not quasi-static: inertia carries part of the indenter force. 5 %
-#: is the usual bound for explicit quasi-static analyses (kinetic energy a small
-#: fraction of the internal energy).
-QUASI_STATIC_KE_RATIO = 0.05
 #: Wall-time estimate of `indent`: seconds per particle-step on the 2-core machine (the
 #: README's benchmark: 1.07 M particle-steps/s on 2 threads) x particles (2 r^3 for the
 #: 10 x 10 x 20 mm prism) x steps. The staircase takes 2564 r steps at its initial time
@@ -80,11 +75,14 @@ COST_LIMIT_S = 3600.0
 
 INDENT_EPILOG = f"""Progress (depth, force, percent, time left) is drawn on stderr when it is a
 terminal (--quiet turns it off). A run estimated to take more than
-{COST_LIMIT_S / 3600:g} h says so and needs --yes. A result whose kinetic / internal energy
-ratio exceeds {QUASI_STATIC_KE_RATIO:g} is not quasi-static: a warning is printed and the
-JSON has "quasi_static": false. The default --pacing energy slows the indenter
-(never speeds it past the fixed pace) whenever the ratio rises above --ke-target; it
-acts after a burst, so a burst at first contact still counts in the maximum.
+{COST_LIMIT_S / 3600:g} h says so and needs --yes. A run is quasi-static when in every
+increment the largest kinetic energy is at most 5 % of the indenter's work (force over
+depth) at the increment's end (solver/sph/quasi_static.py says why: at first contact the
+internal energy is ~0 and the sample ratio KE/IE means nothing); otherwise a warning
+names the increment and the JSON has "quasi_static": false. The JSON keeps the largest
+sample KE/IE as well ("max_ke_ratio", per increment too). The default --pacing energy
+slows the indenter (never speeds it past the fixed pace) whenever KE/IE stays above
+--ke-target for two samples; it acts after a burst, not on it.
 --out, --vtk and --plot include the fields at 0, 6 and 10 mm.
 
 examples:
@@ -132,6 +130,7 @@ def _indent(args) -> int:
     if args.seed < 0:
         raise SPHInputError("--seed", args.seed, "an integer >= 0")
     from solver.sph.pacing import FIXED, KE_TARGET, KE_TARGET_RANGE, Pacing
+    from solver.sph.quasi_static import verdict
     if args.ke_target is not None and args.pacing != "energy":
         raise SPHInputError("--ke-target", args.ke_target,
                             "only with --pacing energy (the fixed pace has no target)")
@@ -210,27 +209,32 @@ def _indent(args) -> int:
                                    title=f"{args.tip} tip, {args.material}, marrow "
                                          f"{args.marrow_fraction:g}, {args.resolution} per 10 mm")
     h = r.history
-    quasi = r.max_ke_ratio <= QUASI_STATIC_KE_RATIO
+    qs = verdict(r.increments)
+    quasi = qs["quasi_static"]
     res = {"depth_mm": [d * 1e3 for d in h.depth_m], "force_n": list(h.force_n),
            "peak_force_n": r.peak_force_n, "particles": r.sim.p.n, "wall_s": r.wall_s,
            "max_ke_ratio": r.max_ke_ratio, "quasi_static": quasi,
+           "quasi_static_test": qs["test"], "ke_work_ratio_max": qs["ke_work_ratio_max"],
+           "worst_increment_depth_mm": qs["worst_increment_depth_mm"],
            "momentum_form": r.sim.num.momentum_form,
-           "ke_ratio_limit": QUASI_STATIC_KE_RATIO, "increments": r.increments,
+           "ke_ratio_limit": qs["limit"], "increments": r.increments,
            "pacing": {k: v for k, v in r.pacing.items() if k not in ("factor", "factor_time_s")},
            "snapshot_depths_mm": [sn.depth_m * 1e3 for sn in r.snapshots]}
     if not quasi:
-        print(f"vivo-bench: warning: not quasi-static: the kinetic / internal energy ratio "
-              f"reached {r.max_ke_ratio:.3g} (> {QUASI_STATIC_KE_RATIO:g}); inertia carries "
-              f"part of the force", file=sys.stderr)
+        print(f"vivo-bench: warning: not quasi-static: in the increment to "
+              f"{qs['worst_increment_depth_mm']:g} mm the kinetic energy reached "
+              f"{qs['ke_work_ratio_max']:.3g} of the indenter's work (> {qs['limit']:g}); "
+              f"inertia may carry part of the force", file=sys.stderr)
     if args.json:
         print(json.dumps(res))
     else:
         print(f"{args.tip} indent, {res['particles']} particles: peak {res['peak_force_n']:.1f} N, "
-              f"max KE/IE {res['max_ke_ratio']:.3g}, {pacing.mode} pacing (slowest "
+              f"max KE/W {res['ke_work_ratio_max']:.3g} (sample KE/IE "
+              f"{res['max_ke_ratio']:.3g}), {pacing.mode} pacing (slowest "
               f"{r.pacing['min_factor_used']:.3g} x the fixed pace), {res['wall_s']:.1f} s")
         for inc in r.increments:
             print(f"  {inc['depth_mm']:5.1f} mm: loading {inc['ramp_force_n']:8.1f} N, "
-                  f"end of hold {inc['hold_force_n']:8.1f} N, KE/IE <= "
-                  f"{inc.get('max_ke_ratio', float('nan')):.3g} (over the increment "
-                  f"{inc.get('mean_ke_ratio', float('nan')):.3g}), ramp {inc['ramp_s'] * 1e3:.2f} ms")
+                  f"end of hold {inc['hold_force_n']:8.1f} N, max KE/W "
+                  f"{inc.get('ke_work_ratio', float('nan')):.3g} (sample KE/IE <= "
+                  f"{inc.get('max_ke_ratio', float('nan')):.3g}), ramp {inc['ramp_s'] * 1e3:.2f} ms")
     return 0

@@ -3,6 +3,7 @@ import json
 import xml.etree.ElementTree as ET
 
 import h5py
+import numpy as np
 import pytest
 
 from protocols.cli import main
@@ -31,6 +32,7 @@ def test_indent_json_and_outputs(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"depth_mm", "force_n", "peak_force_n", "particles", "wall_s",
                         "max_ke_ratio", "quasi_static", "ke_ratio_limit", "momentum_form",
+                        "quasi_static_test", "ke_work_ratio_max", "worst_increment_depth_mm",
                         "increments", "pacing", "snapshot_depths_mm"}
     assert out["pacing"]["mode"] == "energy" and out["pacing"]["ke_target"] == 0.03
     assert 0.0 < out["pacing"]["min_factor_used"] <= 1.0
@@ -38,7 +40,16 @@ def test_indent_json_and_outputs(tmp_path, capsys):
     # sum KE / sum IE is an IE-weighted mean of the sample ratios: never above their max
     assert all(inc["mean_ke_ratio"] <= inc["max_ke_ratio"] for inc in out["increments"])
     assert out["momentum_form"] == "mass"          # one material: the default form
-    assert out["quasi_static"] == (out["max_ke_ratio"] <= out["ke_ratio_limit"])
+    # the quasi-static test: each increment's largest KE over the indenter's work at its
+    # end; the work is the force integrated over the depth the JSON itself lists
+    ratios = [inc["ke_work_ratio"] for inc in out["increments"]]
+    assert out["ke_work_ratio_max"] == max(ratios)
+    assert out["quasi_static"] == (max(ratios) <= out["ke_ratio_limit"] == 0.05)
+    d, f = np.array(out["depth_mm"]) * 1e-3, np.array(out["force_n"])
+    assert out["increments"][-1]["work_j"] == pytest.approx(
+        float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(d))), rel=1e-9)
+    assert all(inc["max_kinetic_j"] == pytest.approx(inc["ke_work_ratio"] * inc["work_j"])
+               for inc in out["increments"])
     # the chapter-3 staircase: five 2 mm increments, each with its loading and hold force
     assert [inc["depth_mm"] for inc in out["increments"]] == pytest.approx([2, 4, 6, 8, 10])
     assert all(inc["ramp_force_n"] > 0 and inc["hold_force_n"] > 0 for inc in out["increments"])

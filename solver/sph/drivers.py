@@ -33,6 +33,7 @@ from .integrator import Simulation
 from .numerics import Numerics
 from .output import DepthSnapshot
 from .pacing import PacedStaircase, Pacing
+from .quasi_static import increment_energy, indenter_work
 
 #: Indenter speed over the specimen's effective P-wave speed. 0.002 keeps the
 #: confined-compression check within 2.4 % of the single-element curve.
@@ -114,7 +115,10 @@ def increment_forces(hist: History, depth_step: float, ramp_time: float,
                      from_depth: float = 0.0) -> list[dict]:
     """Per staircase increment: depth (mm), the loading force (N, mean over the last
     RAMP_END_SHARE of the ramp), the force at the end of the hold (N) and the largest
-    kinetic / internal energy ratio (-) over the increment (samples from `from_depth`, m).
+    kinetic / internal energy ratio (-) over the increment (samples from `from_depth`, m);
+    with the energies recorded, also the quasi-static test's figures of each increment
+    (solver/sph/quasi_static.py: the largest kinetic energy, the indenter's work and the
+    internal energy at its end, J, their ratios, -), over all its samples.
 
     windows: per increment [ramp start, ramp end, hold end] solver times (s), as a paced
     staircase records them (solver/sph/pacing.py); by default the fixed staircase's,
@@ -131,6 +135,7 @@ def increment_forces(hist: History, depth_step: float, ramp_time: float,
         windows = [[k * period, k * period + ramp_time, (k + 1) * period] for k in range(n)]
     ke, ie = np.asarray(hist.kinetic_j), np.asarray(hist.internal_j)
     depth = np.asarray(hist.depth_m)
+    work = indenter_work(depth, f)
     out = []
     n = len(windows)
     for k, w in enumerate(windows):
@@ -152,6 +157,7 @@ def increment_forces(hist: History, depth_step: float, ramp_time: float,
             # the same over the increment's samples taken together: a one-sample burst
             # (a particle row meeting the punch) counts for its length, not its height
             row["mean_ke_ratio"] = float(ke[sel].mean() / ie[sel].mean()) if sel.any() else 0.0
+            row.update(increment_energy(inside, depth, f, ke, ie, work).as_dict())
         out.append(row)
     return out
 
