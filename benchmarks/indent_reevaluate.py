@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.results_csv import print_json
 from solver.sph.quasi_static import QUASI_STATIC_LIMIT, TEST, increment_energy, indenter_work
 
 OUT = Path(__file__).parent / "results"
@@ -79,10 +80,7 @@ def main(argv=None) -> int:
     rerun = json.loads(a.rerun.read_text())["runs"][0] if a.rerun else None
     out = {"command": "benchmarks/indent_reevaluate.py " + " ".join(argv or sys.argv[1:]),
            **reevaluate(result, rerun)}
-    text = json.dumps(out, indent=1)
-    if a.out:
-        (OUT / a.out).write_text(text)
-    print(text)
+    print_json(out, OUT / a.out if a.out else None)
     return 0
 
 

@@ -1,7 +1,7 @@
 """The chapter-3 bone-marrow specimens: what the random mix is, and the spread it causes.
 
     PYTHONPATH=. python benchmarks/marrow_study.py [--resolutions 6,8] [--seeds 4]
-        [--cases flat:0.82,sharp:0.72] [--tag NAME] [--connectivity-only]
+        [--cases flat:0.82,sharp:0.72] [--tag NAME] [--connectivity-only] [--no-reference]
 
 Two parts, each a table in benchmarks/results/ (units in the header, the command on
 the first line):
@@ -13,8 +13,17 @@ the first line):
 2. marrow_indent[_tag].csv: the Kulper protocol (2 mm increments with holds, to
    10 mm) on each case (tip : marrow fraction) at each resolution for `--seeds` seeds,
    and on the all-bone prism (SB-CF-187) as the reference: loading and hold force per
-   increment, the peak, the kinetic / internal energy ratio, SPH steps and wall time.
-   Rows are written as each run ends, and a rerun skips the runs already in the table.
+   increment, the peak, the quasi-static test's figure per increment (largest KE over
+   the indenter's work at the increment's end, solver/sph/quasi_static.py), the sample
+   kinetic / internal energy ratios, the slowest pace, SPH steps and wall time. The
+   runs go seed by seed, every case per seed, the all-bone references last (none with
+   --no-reference). Rows are written as each run ends, and a rerun skips the runs
+   already in the table. Each run's histories (time, depth, force, kinetic and internal
+   energy, pace) and its particles' positions and materials at 0, 6 and 10 mm go to
+   marrow_runs[_tag]/TIP_FRACTION_RES_sSEED.json (SI, unit in each key), so a test or
+   a contact check can be made afterwards (benchmarks/marrow_contact.py).
+   marrow_indent[_tag]_spread.csv: per case and increment the loading and hold
+   force's median, min and max over the seeds, and the peak's.
    A figure marrow_indent[_tag].png draws the loading force (mean over each ramp's
    last quarter) against depth, one line per seed, the all-bone prism for comparison, one panel per tip and resolution.
 
@@ -38,6 +47,7 @@ from solver.sph import drivers
 from solver.sph.geometry import indentation_prism
 from solver.sph.mixing import SC_SITE_THRESHOLD, connectivity
 from solver.sph.numerics import Numerics
+from solver.sph.quasi_static import increment_energy, indenter_work
 
 OUT = Path(__file__).parent / "results"
 BONE = "SB-CF-187"
@@ -127,6 +137,66 @@ def run_record(r, tip: str, f: float, n: int, seed: int, wall: float) -> dict:
             "material_id": sn.fields["material_id"].astype(int).tolist(),
             "body_position_m": None if b is None else np.asarray(b.position).tolist()})
     return rec
+
+
+def record_ke_work_ratios(rec: dict, depth_step: float = 2e-3) -> list[float]:
+    """Each increment's quasi-static figure (solver/sph/quasi_static.py) from a run record's
+    histories: a sample belongs to the increment whose ramp its depth lies on (depth in
+    (k, k + 1] steps), its hold included, since the depth only grows."""
+    d = np.asarray(rec["depth_m"])
+    k = np.clip(np.ceil(d / depth_step - 1e-9).astype(int) - 1, 0, None)
+    w = indenter_work(d, rec["force_n"])
+    return [increment_energy(k == i, d, rec["force_n"], rec["kinetic_j"], rec["internal_j"],
+                             w).ke_work_ratio for i in range(int(k.max()) + 1)]
+
+
+SPREAD_UNITS = {"tip": "-", "marrow_fraction": "-", "resolution": "per 10 mm", "seeds": "-",
+                "depth_mm": "mm", "ramp_force_median_n": "N", "ramp_force_min_n": "N",
+                "ramp_force_max_n": "N", "hold_force_median_n": "N", "hold_force_min_n": "N",
+                "hold_force_max_n": "N", "ke_work_ratio_max": "-", "sample_ke_ratio_max": "-"}
+
+
+def spread_rows(rows: list[dict], runs_dir: Path) -> list[dict]:
+    """Per case (tip, marrow fraction, resolution) and increment, over its seeds: the
+    loading and hold force's median, min and max (N) and the largest quasi-static figure
+    and sample KE/IE (-); then a row per case with depth_mm "peak" for the peak force.
+    The quasi-static figure comes from the run records' histories, so runs made before
+    the table had that column count too."""
+    by_case: dict = {}
+    for r in rows:
+        key = (r["tip"], float(r["marrow_fraction"]), int(r["resolution"]))
+        by_case.setdefault(key, []).append(r)
+    out = []
+    for (tip, f, n), rs in sorted(by_case.items()):
+        seeds = sorted({int(r["seed"]) for r in rs})
+        qs = {}
+        for s in seeds:
+            path = runs_dir / f"{tip}_{f:g}_{n}_s{s}.json"
+            if path.exists():
+                qs[s] = record_ke_work_ratios(json.loads(path.read_text()))
+        depths = sorted({float(r["depth_mm"]) for r in rs})
+        for i, dep in enumerate(depths):
+            at = [r for r in rs if float(r["depth_mm"]) == dep]
+            ramp = np.array([float(r["ramp_force_n"]) for r in at])
+            hold = np.array([float(r["hold_force_n"]) for r in at])
+            kw = [q[i] for q in qs.values() if i < len(q)]
+            out.append({"tip": tip, "marrow_fraction": f, "resolution": n, "seeds": len(at),
+                        "depth_mm": dep, "ramp_force_median_n": float(np.median(ramp)),
+                        "ramp_force_min_n": float(ramp.min()), "ramp_force_max_n": float(ramp.max()),
+                        "hold_force_median_n": float(np.median(hold)),
+                        "hold_force_min_n": float(hold.min()), "hold_force_max_n": float(hold.max()),
+                        "ke_work_ratio_max": max(kw) if kw else "",
+                        "sample_ke_ratio_max": max(float(r["increment_max_ke_ratio"]) for r in at
+                                                   if r.get("increment_max_ke_ratio", "") != "")})
+        peak = np.array([float(next(r for r in rs if int(r["seed"]) == s)["peak_force_n"])
+                         for s in seeds])
+        out.append({"tip": tip, "marrow_fraction": f, "resolution": n, "seeds": len(seeds),
+                    "depth_mm": "peak", "ramp_force_median_n": float(np.median(peak)),
+                    "ramp_force_min_n": float(peak.min()), "ramp_force_max_n": float(peak.max()),
+                    "hold_force_median_n": "", "hold_force_min_n": "", "hold_force_max_n": "",
+                    "ke_work_ratio_max": max((max(q) for q in qs.values()), default=""),
+                    "sample_ke_ratio_max": max(float(r["max_ke_ratio"]) for r in rs)})
+    return out
 
 
 def figure(rows: list[dict], path: Path) -> None:
@@ -225,6 +295,9 @@ def main(argv=None) -> int:
               f"{r.peak_force_n:.0f} N, {wall:.0f} s", file=sys.stderr, flush=True)
     if rows:
         figure(rows, OUT / f"marrow_indent{tag}.png")
+        write_csv(OUT / f"marrow_indent{tag}_spread.csv",
+                  f"{cmd} (over seeds; the row with depth_mm 'peak' gives the peak force in the "
+                  f"ramp_force columns)", SPREAD_UNITS, spread_rows(rows, runs_dir))
     return 0
 
 

@@ -4,6 +4,7 @@ saying which command made it and what the units are, then a header row and the r
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 
@@ -15,3 +16,12 @@ def write_rows(path: Path, made_by: str, rows: list[dict]) -> Path:
         w.writeheader()
         w.writerows(rows)
     return Path(path)
+
+
+def print_json(obj: dict, path: Path | None = None) -> str:
+    """Print `obj` as indented JSON and, with `path`, write it there too; returns the text."""
+    text = json.dumps(obj, indent=1)
+    if path is not None:
+        Path(path).write_text(text)
+    print(text)
+    return text

@@ -243,12 +243,12 @@ def _outline(ax, body, plane_y: float, xr, zr, color: str, label: str) -> None:
 
 
 def _section(ax, f: dict, spacing: float, field: str, plane_y: float, bodies=(),
-             norm=None, box=None, sel=None):
+             norm=None, box=None, sel=None, size=None):
     """Scatter the particles within half a spacing of y = plane_y (m) on ax, in mm, the
     field in MPa for stresses; outlines of `bodies`; the view is `box` ((x lo, z lo),
     (x hi, z hi), m) padded by a quarter, by default the particles'; `sel` (a mask)
-    names the particles to draw in place of those near the plane. Returns (mappable,
-    label)."""
+    names the particles to draw in place of those near the plane, `size` their marker
+    size (points^2; by default from their count). Returns (mappable, label)."""
     x = f["position"]
     if sel is None:
         sel = np.abs(x[:, 1] - plane_y) < 0.5 * spacing
@@ -258,7 +258,7 @@ def _section(ax, f: dict, spacing: float, field: str, plane_y: float, bodies=(),
         vals = vals / 1e6
         label = f"{label} (MPa)"
     sc = ax.scatter(x[sel, 0] * 1e3, x[sel, 2] * 1e3, c=vals,
-                    s=max(4.0, 400.0 * spacing * 1e3 / np.sqrt(sel.sum() + 1)),
+                    s=marker_size(spacing, int(sel.sum())) if size is None else size,
                     cmap="viridis", marker="s", label="particles in the section", norm=norm)
     lo, hi = box if box is not None else (x[:, [0, 2]].min(axis=0), x[:, [0, 2]].max(axis=0))
     pad = 0.25 * float(max(hi - lo))
@@ -271,6 +271,19 @@ def _section(ax, f: dict, spacing: float, field: str, plane_y: float, bodies=(),
     ax.set_ylabel("z, height (mm)")
     ax.set_aspect("equal")
     return sc, label
+
+
+def marker_size(spacing: float, count: int) -> float:
+    """Scatter marker size (points^2) of `count` particles of `spacing` (m) in a panel."""
+    return max(4.0, 400.0 * spacing * 1e3 / np.sqrt(count + 1))
+
+
+def left_the_section(y_now: np.ndarray, layer_y: float, spacing: float) -> np.ndarray:
+    """Which of a layer's particles (current y, m) have left the section plane y = layer_y
+    by more than half a spacing (m): drawn at their x and z they would sit where the
+    section's outlines say nothing about them (a soft particle squeezed round the punch
+    out of the plane shows inside the punch's outline)."""
+    return np.abs(np.asarray(y_now) - layer_y) >= 0.5 * spacing
 
 
 def _check_field(field: str) -> None:
@@ -300,7 +313,10 @@ def plot_depth_sections(snaps, path: str | Path, fields_shown=("density", "plast
     """The study's cross-section figure: one row per field, one panel per DepthSnapshot,
     each row on one colour scale with its unit. The section is the lattice layer that
     started nearest y = plane_y (m), the same particles in every panel (with an even
-    number of particles across, no layer lies on y = 0 itself)."""
+    number of particles across, no layer lies on y = 0 itself). Those of them that have
+    moved half a spacing or more out of the plane (left_the_section) are drawn hollow and
+    grey: the outline is the indenter's section at the layer, and a particle beside the
+    indenter, out of the plane, would otherwise look as if it sat inside it."""
     for fld in fields_shown:
         _check_field(fld)
     if not snaps:
@@ -324,12 +340,21 @@ def plot_depth_sections(snaps, path: str | Path, fields_shown=("density", "plast
                          else float(allv.min()) + 1.0)
         for j, sn in enumerate(snaps):
             ax = axes[i, j]
+            size = marker_size(sn.spacing_m, int(sel.sum()))
+            gone = sel & left_the_section(sn.fields["position"][:, 1], float(layer),
+                                          sn.spacing_m)
             sc, label = _section(ax, sn.fields, sn.spacing_m, fld, float(layer),
-                                 [sn.body] if sn.body is not None else (), norm, box, sel)
+                                 [sn.body] if sn.body is not None else (), norm, box,
+                                 sel & ~gone, size)
+            if gone.any():
+                xg = sn.fields["position"][gone]
+                ax.scatter(xg[:, 0] * 1e3, xg[:, 2] * 1e3, s=size, marker="s",
+                           facecolors="none", edgecolors="0.5", linewidths=0.8,
+                           label="moved out of the section (>= half a spacing in y)")
             ax.set_title(f"{sn.depth_m * 1e3:g} mm indentation", fontsize=10)
             if j:
                 ax.set_ylabel("")
-            if i == 0 and j == cols - 1 and sn.body is not None:
+            if i == 0 and (j == cols - 1 and sn.body is not None or gone.any()):
                 ax.legend(loc="upper right", fontsize=7)
         top = axes[i, -1].get_position()
         cax = fig.add_axes([0.89, top.y0, 0.018, top.height])

@@ -20,7 +20,7 @@ Why this and not the largest sample of KE / IE (still reported, `max_ke_ratio`):
   (4.5e-3 J; benchmarks/results/indent_contact_burst_sharp12.json). The sample after,
   KE / IE is 0.01.
 - W is what the boundary did: what a test machine measures, in every result file, and
-  within 1.3 % of the solver's own power integral (sim.energy_in_j) at 40 samples a
+  within 2 % of the solver's own power integral (sim.energy_in_j) at 40 samples a
   ramp. IE (the stress work summed over the particles) exceeded W by up to 2.2 x in the
   flat run at 8 per 10 mm (the present momentum form is not energy-consistent), so it is
   the looser denominator; it is reported as well (`ke_internal_ratio`).
