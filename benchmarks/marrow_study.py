@@ -1,7 +1,7 @@
 """The chapter-3 bone-marrow specimens: what the random mix is, and the spread it causes.
 
     PYTHONPATH=. python benchmarks/marrow_study.py [--resolutions 6,8] [--seeds 4]
-        [--cases flat:0.82,sharp:0.72] [--tag NAME] [--connectivity-only] [--no-reference]
+        [--cases flat:0.82,sharp:0.72] [--tag NAME] [--connectivity-only] [--no-reference] [--summary-only]
 
 Two parts, each a table in benchmarks/results/ (units in the header, the command on
 the first line):
@@ -239,6 +239,8 @@ def main(argv=None) -> int:
                     help="tip:marrow_fraction pairs (the study's 18 %% and 28 %% bone)")
     ap.add_argument("--tag", default="")
     ap.add_argument("--connectivity-only", action="store_true")
+    ap.add_argument("--summary-only", action="store_true",
+                    help="run nothing: the figure and the spread table from the table so far")
     ap.add_argument("--no-reference", action="store_true",
                     help="skip the all-bone prism's runs (made last otherwise)")
     a = ap.parse_args(argv)
@@ -255,10 +257,11 @@ def main(argv=None) -> int:
     if a.seeds < 1:
         ap.error(f"--seeds: {a.seeds} (allowed: >= 1)")
     OUT.mkdir(exist_ok=True)
-    conn = connectivity_rows(a.seeds)
-    write_csv(OUT / f"marrow_connectivity{tag}.csv",
-              f"{cmd} (simple-cubic site threshold {SC_SITE_THRESHOLD})", CONN_UNITS, conn)
-    print(f"connectivity: {len(conn)} rows", file=sys.stderr)
+    if not a.summary_only:
+        conn = connectivity_rows(a.seeds)
+        write_csv(OUT / f"marrow_connectivity{tag}.csv",
+                  f"{cmd} (simple-cubic site threshold {SC_SITE_THRESHOLD})", CONN_UNITS, conn)
+        print(f"connectivity: {len(conn)} rows", file=sys.stderr)
     if a.connectivity_only:
         return 0
     table = OUT / f"marrow_indent{tag}.csv"
@@ -266,7 +269,7 @@ def main(argv=None) -> int:
     done = {(r["tip"], float(r["marrow_fraction"]), int(r["resolution"]), int(r["seed"]))
             for r in rows}
     todo = [r for r in indent_runs(cases, resolutions, a.seeds, not a.no_reference)
-            if r not in done]
+            if r not in done and not a.summary_only]
     runs_dir = OUT / f"marrow_runs{tag}"
     meta_path = OUT / f"marrow_indent{tag}.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() and rows else {"runs": []}
