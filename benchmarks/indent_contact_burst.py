@@ -1,7 +1,7 @@
 """Where the kinetic energy of an indentation's first increment sits, sample by sample.
 
     PYTHONPATH=. python benchmarks/indent_contact_burst.py TIP:RESOLUTION [...]
-        [--depth 2] [--tag NAME]
+        [--depth 2] [--tag NAME] [--trace-ms T0:T1] [--opt KEY=VALUE ...]
 
 Runs `drivers.indent` (the default energy pacing, all-bone SB-CF-187) to `--depth` mm
 (one increment by default: the run is the full run's first increment to the bit,
@@ -36,6 +36,7 @@ import numpy as np
 
 from solver.sph import drivers
 from solver.sph.contact import particle_radius
+from solver.sph.numerics import Numerics
 from solver.sph.shapes import shape_sdf
 
 OUT = Path(__file__).parent / "results"
@@ -114,7 +115,7 @@ class Recorder:
         raise Stop
 
 
-def run(tip: str, resolution: int, depth_mm: float, trace_ms=None) -> dict:
+def run(tip: str, resolution: int, depth_mm: float, trace_ms=None, opts=None) -> dict:
     from solver.sph.geometry import indentation_prism
     x0 = indentation_prism(resolution, "SB-CF-187").particles.x.copy()
     stop = depth_mm * 1e-3
@@ -122,13 +123,15 @@ def run(tip: str, resolution: int, depth_mm: float, trace_ms=None) -> dict:
                    None if trace_ms is None else (trace_ms[0] * 1e-3, trace_ms[1] * 1e-3))
     t0 = time.perf_counter()
     out = {"tip": tip, "resolution": resolution, "depth_mm": depth_mm,
-           "particles": int(x0.shape[0]), "dx_mm": 10.0 / resolution}
+           "particles": int(x0.shape[0]), "dx_mm": 10.0 / resolution,
+           "numerics_overrides": opts or {}}
     try:
         # whole increments run through (their hold included); a depth short of the
         # first increment's 2 mm is cut by the hook
         r = drivers.indent(tip, resolution=resolution,
                            max_depth=max(2e-3, 2e-3 * round(stop / 2e-3)),
-                           on_sample=rec, snapshot_depths=[])
+                           on_sample=rec, snapshot_depths=[],
+                           numerics=Numerics.from_defaults(**opts) if opts else None)
         out.update({"min_pace_factor": r.pacing["min_factor_used"], "increments": r.increments})
     except Stop:
         out["cut_at_depth_mm"] = rec.rows[-1]["depth_mm"]
@@ -146,7 +149,17 @@ def main(argv=None) -> int:
     ap.add_argument("--tag", default="")
     ap.add_argument("--trace-ms", default=None, metavar="T0:T1",
                     help="step one step at a time between these solver times (ms)")
+    ap.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                    help="a solver numerics override (solver/sph/defaults.toml), e.g. cfl=0.15")
     a = ap.parse_args(argv)
+    opts = {}
+    for o in a.opt:
+        key, _, val = o.partition("=")
+        try:
+            opts[key] = float(val)
+            Numerics.from_defaults(**opts)
+        except (ValueError, TypeError) as err:
+            ap.error(f"--opt: {o!r}: {err}")
     trace = None
     if a.trace_ms is not None:
         try:
@@ -167,7 +180,7 @@ def main(argv=None) -> int:
     out = {"command": cmd, "runs": []}
     path = OUT / f"indent_contact_burst{'_' + a.tag if a.tag else ''}.json"
     for tip, n in cases:
-        out["runs"].append(run(tip, n, a.depth, trace))
+        out["runs"].append(run(tip, n, a.depth, trace, opts))
         path.write_text(json.dumps(out, indent=1))
         print(f"{tip} {n}: {out['runs'][-1]['wall_s']:.0f} s", file=sys.stderr, flush=True)
     return 0
