@@ -18,7 +18,9 @@ the first line):
    kinetic / internal energy ratios, the slowest pace, SPH steps and wall time. The
    runs go seed by seed, every case per seed, the all-bone references last (none with
    --no-reference). Rows are written as each run ends, and a rerun skips the runs
-   already in the table. Each run's histories (time, depth, force, kinetic and internal
+   already in the table. A run the solver stops (SimulationError) is listed under
+   `failed` in marrow_indent[_tag].json with its diagnosis and depth reached, and the
+   study goes on (a rerun does not retry it). Each run's histories (time, depth, force, kinetic and internal
    energy, pace) and its particles' positions and materials at 0, 6 and 10 mm go to
    marrow_runs[_tag]/TIP_FRACTION_RES_sSEED.json (SI, unit in each key), so a test or
    a contact check can be made afterwards (benchmarks/marrow_contact.py).
@@ -44,6 +46,7 @@ import numpy as np
 from benchmarks.indent_pacing import increment_rows
 from benchmarks.results_csv import write_rows
 from solver.sph import drivers
+from solver.sph.errors import SimulationError
 from solver.sph.geometry import indentation_prism
 from solver.sph.mixing import SC_SITE_THRESHOLD, connectivity
 from solver.sph.numerics import Numerics
@@ -268,16 +271,35 @@ def main(argv=None) -> int:
     rows = read_csv(table)
     done = {(r["tip"], float(r["marrow_fraction"]), int(r["resolution"]), int(r["seed"]))
             for r in rows}
-    todo = [r for r in indent_runs(cases, resolutions, a.seeds, not a.no_reference)
-            if r not in done and not a.summary_only]
     runs_dir = OUT / f"marrow_runs{tag}"
     meta_path = OUT / f"marrow_indent{tag}.json"
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() and rows else {"runs": []}
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"runs": []}
+    if not rows:        # a fresh table: the runs listed are gone, the failures stay known
+        meta = {"runs": [], "failed": meta.get("failed", [])}
+    # a run the solver stopped is kept in the JSON with its diagnosis, not retried
+    done |= {(r["tip"], r["marrow_fraction"], r["resolution"], r["seed"])
+             for r in meta.get("failed", [])}
+    todo = [r for r in indent_runs(cases, resolutions, a.seeds, not a.no_reference)
+            if r not in done and not a.summary_only]
     meta.update({"command": cmd, "bone": BONE, "pacing": drivers.Pacing().as_dict(),
                  "histories": str(runs_dir.relative_to(OUT.parent.parent))})
     for k, (tip, f, n, seed) in enumerate(todo):
         t0 = time.perf_counter()
-        r = drivers.indent(tip, BONE, f, seed, resolution=n)
+        try:
+            r = drivers.indent(tip, BONE, f, seed, resolution=n)
+        except SimulationError as err:
+            # the solver's diagnosis and how far the run got, so the spread table's
+            # missing seed is explained in the data, and the study goes on
+            h = getattr(err, "history", None)
+            depth = float(h.depth_m[-1]) if h is not None and len(h.depth_m) else 0.0
+            meta.setdefault("failed", []).append(
+                {"tip": tip, "marrow_fraction": f, "resolution": n, "seed": seed,
+                 "diagnosis": str(err), "depth_reached_m": depth,
+                 "wall_s": time.perf_counter() - t0, "load_1min": os.getloadavg()[0]})
+            meta_path.write_text(json.dumps(meta, indent=1))
+            print(f"[{k + 1}/{len(todo)}] {tip} marrow {f} res {n} seed {seed}: stopped by the "
+                  f"solver at {depth * 1e3:.2f} mm: {err}", file=sys.stderr, flush=True)
+            continue
         wall = time.perf_counter() - t0
         load = os.getloadavg()[0]
         mats = r.sim.p.mat
