@@ -25,7 +25,7 @@ NAME = re.compile(r"^sph_(fc|bsj)_(\d+)(?:_(.+))?\.json$")
 FORCES = ("1kN", "2kN", "3kN", "4kN")
 #: Tags that name the code a run was made with (a stop's rerun, the snap fix), not a
 #: variant of the run: drawn like the untagged runs (FC solid, BSJ dashed), not dotted.
-CODE_TAGS = ("s4", "s5", "s6", "s7", "snap")
+CODE_TAGS = ("s4", "s5", "s6", "s7", "s8", "snap")
 
 
 def load(results: Path) -> list[dict]:
