@@ -137,8 +137,9 @@ def sph_options(ap, a) -> SphOptions:
     return o
 
 
-def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser()
+def run_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The arguments every SPH rig-run script shares: set-up, resolution, peak, pace,
+    the proxy's region and `--opt` (sph_options reads them)."""
     ap.add_argument("setup", choices=("fc", "bsj"))
     ap.add_argument("resolution", type=int)
     ap.add_argument("--peak-n", type=float, default=4000.0)
@@ -146,15 +147,20 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--trust-um", type=float, default=50.0)
     ap.add_argument("--no-adapt", action="store_true")
     ap.add_argument("--speed-fraction", type=float, default=None)
+    ap.add_argument("--tag", default="")
+    ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
+                    help="any other SphOptions field, e.g. --opt kinetic_damping=true")
+    return ap
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = run_arguments(argparse.ArgumentParser())
     ap.add_argument("--cycle-hz", type=float, default=None,
                     help="the rig's ramp rate as one cycle's frequency (Hz; default the SOP's "
                          "0.0065): half of it is the 2x slower rig ramp")
-    ap.add_argument("--tag", default="")
     ap.add_argument("--out", default=None, help="JSON path (default benchmarks/results/...)")
     ap.add_argument("--no-return", action="store_true",
                     help="stop after the peak hold (the study's figures are all on the ramp)")
-    ap.add_argument("--opt", action="append", default=[], metavar="FIELD=VALUE",
-                    help="any other SphOptions field, e.g. --opt kinetic_damping=true")
     ap.add_argument("--joint-friction", type=float, default=None, metavar="MU",
                     help="BSJ joint friction (default the rig's 0.08)")
     ap.add_argument("--joint-position", choices=("implant", "pushrod", "astm"), default=None,

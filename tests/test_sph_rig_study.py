@@ -108,3 +108,42 @@ def test_bsj_follows_the_tilt_snap_when_the_joint_slips():
     assert np.all(m <= cap * 1.02 + 0.05)     # + the load cell's noise (N.m)
     _, _, ry = _curve(col)
     assert abs(ry[-1]) > np.radians(0.5)
+
+
+def test_a_bounded_cost_run_stopped_by_sigterm_keeps_every_resolve_and_tick(tmp_path):
+    """benchmarks/sph_cost.py (FC, 6 per edge) as the 32-per-edge cost run is made: a
+    SIGTERM after its third re-solve ends it as interrupted (exit 5, no traceback); the
+    .jsonl holds a row for each re-solve the summary counts, with its steps adding up
+    to the summary's SPH steps, and the HDF5 file every 1 kHz tick up to the stop."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    h5 = tmp_path / "fc6.h5"
+    p = subprocess.Popen([sys.executable, str(root / "benchmarks" / "sph_cost.py"), "fc", "6",
+                          "--out-h5", str(h5), "--results", str(tmp_path), "--tag", "t"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root)
+    log = tmp_path / "sph_cost_fc_6_t.jsonl"
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < 300:
+        if log.exists() and len(log.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, p.communicate()
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 5 and "Traceback" not in err, err
+    res = json.loads((tmp_path / "sph_cost_fc_6_t.json").read_text())
+    rows = [json.loads(ln) for ln in log.read_text().splitlines()]
+    s = res["summary"]
+    assert s["exit_status"] == "interrupted" and s["reason"] == "SIGTERM received"
+    assert len(rows) == s["resolves"] >= 3
+    assert sum(r["steps"] for r in rows) == s["sph_steps"] == rows[-1]["sph_steps"]
+    f = res["h5"]
+    assert f["status"][0]["exit_status"] == "interrupted"
+    assert f["raw_rows"] == round(f["status"][0]["rig_time_s"] * 1000.0)
+    assert f["raw_last_time_s"] == pytest.approx(f["status"][0]["rig_time_s"], abs=1.5e-3)

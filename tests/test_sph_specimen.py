@@ -239,3 +239,33 @@ def test_the_particle_predictor_changes_how_fast_the_sph_settles_not_where():
         f, s = run(predictor)
         assert s == pytest.approx(scales, rel=1e-9)
         assert f == pytest.approx(f0, rel=0.04)
+
+
+def test_the_force_region_floor_widens_only_the_region_not_the_answer():
+    """`trust_force_floor_n` (FC, 6 per edge, a 4 um press: the toe, below the 50 N
+    floor load): the floor leaves the SPH answer of that re-solve bit for bit the same
+    and only keeps the force region at 7.5 N where the default's is its share of the
+    50 N floor (0.05 x 50 N x the adapt factor: at most 3.75 N); a further press whose
+    extrapolated force changes by 5 N (> 3.75 N, < 7.5 N, well inside the 50 um / 0.34
+    deg region) is a re-solve by default and the tangent's answer with the floor."""
+    from solver.codes import X_TRUST_F
+    from solver.errors import SpecimenError
+    from solver.sph.specimen import check_options
+    with pytest.raises(SpecimenError) as exc:
+        check_options(SphOptions(resolution=6, trust_force_floor_n=-1.0))
+    assert "sph.trust_force_floor_n" in str(exc.value) and ">= 0 N" in str(exc.value)
+
+    def pressed(floor):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"),
+                  sph_options=SphOptions(resolution=6, trust_force_fraction=0.05,
+                                         trust_force_floor_n=floor))
+        w = sp.respond(np.array([0.0, 0.0, -4e-6, 0.0, 0.0, 0.0]))
+        return sp, w
+    (a, wa), (b, wb) = pressed(0.0), pressed(7.5)
+    assert 0.0 < wa[2] < 50.0 and np.array_equal(wa, wb)
+    assert a.foam_block()[X_TRUST_F] <= 3.75 and b.foam_block()[X_TRUST_F] == 7.5
+    kzz = a.foam_block()[X_K + 6 * 2 + 2]
+    deeper = np.array([0.0, 0.0, -4e-6 - 5.0 / kzz, 0.0, 0.0, 0.0])
+    for sp, resolves in ((a, 2), (b, 1)):
+        sp.respond(deeper)
+        assert len(sp.foam.records) == resolves

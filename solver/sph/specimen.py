@@ -108,6 +108,15 @@ class SphOptions:
                                          # comes after 3 kN, outside the trust-region
                                          # test's 3 % (benchmarks/results/sph_steps_ab_s5.json)
     jump_floor_n: float = 50.0
+    trust_force_floor_n: float = 0.0     # the force region (N) never shrinks below this
+                                         # (0: off, as before). At the floor load the jumps
+                                         # are the SPH answer's own noise (settle tolerance
+                                         # 1 % of 50 N = 0.5 N against the 1 N a jump may
+                                         # have), so the region ratchets down to 1.5 N and
+                                         # the toe below 100 N took 35 of FC 20's 161
+                                         # re-solves at 2-3 N each; 7.5 N (its initial size
+                                         # there) is the trial value (benchmarks/results/
+                                         # sph_toe_ab_8.json)
     scale_from_peak: bool = True         # once the load has fallen below unload_share of
     unload_share: float = 0.4            # the largest |Fz| the SPH has answered, the jump,
                                          # force-region and settle tolerances are shares
@@ -193,6 +202,9 @@ def check_options(o: SphOptions) -> None:
                     ("speed_fraction", o.speed_fraction), ("jump_tolerance", o.jump_tolerance)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise SpecimenError(f"sph.{name}", v, "a finite number > 0")
+    if not (isinstance(o.trust_force_floor_n, (int, float)) and math.isfinite(o.trust_force_floor_n)
+            and o.trust_force_floor_n >= 0.0):
+        raise SpecimenError("sph.trust_force_floor_n", o.trust_force_floor_n, "a finite force >= 0 N")
     if not (isinstance(o.unload_share, (int, float)) and 0.0 < o.unload_share <= 1.0):
         raise SpecimenError("sph.unload_share", o.unload_share, "(0, 1] of the peak load")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
@@ -484,7 +496,8 @@ class SphFoam:
         block[X_K:X_K + 36] = K.ravel()
         if o.adapt and not reentry:
             self._size_region(block, jump, w)
-        block[X_TRUST_F] = self._force_fraction * self.load_scale(float(np.linalg.norm(w[:3])))
+        block[X_TRUST_F] = max(self._force_fraction * self.load_scale(float(np.linalg.norm(w[:3]))),
+                               o.trust_force_floor_n)
         self._peak_n = max(self._peak_n, abs(float(w[2])))
         rec = self._record(cage_pose, w, jump, self.sim.steps - steps0, windows, ke, t_wall)
         if abs(w[2]) > o.jump_floor_n:
