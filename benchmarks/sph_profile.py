@@ -262,7 +262,7 @@ def resolve_profile(resolutions, depths_um=(30.0, 60.0, 90.0, 120.0, 150.0, 180.
             steps = foam.sph_steps - s0
             if prof:
                 b = breakdown(prof)
-                prof_res = {"depth_um": d, "sph_steps": steps, "wall_s": wall,
+                prof_res = {"depth_um": d, "sph_steps": steps, "wall_s": wall, "cpu_s": cpu,
                             "profile_ms_per_sph_step": {c: 1e3 * v / max(steps, 1)
                                                         for c, v in b.items()}}
             elif k > profiled:
@@ -296,10 +296,24 @@ def main(argv=None) -> int:
     ap.add_argument("--resolve-profile", default=None, metavar="N,N,..",
                     help="only one re-solve's steps, profiled, at these resolutions (writes "
                          "sph_resolve_profile[_TAG].json)")
+    ap.add_argument("--depths-um", default=None, metavar="D,D,..",
+                    help="--resolve-profile's cage depths (um; default 30,60,...,180: the "
+                         "first two warm up, the third is profiled, the rest timed plainly)")
     a = ap.parse_args(argv)
+    depths = resolve_profile.__defaults__[0]
+    if a.depths_um is not None:
+        if not a.resolve_profile:
+            ap.error("--depths-um: only with --resolve-profile")
+        try:
+            depths = tuple(float(v) for v in a.depths_um.split(","))
+        except ValueError:
+            ap.error(f"--depths-um {a.depths_um}: comma-separated depths in um")
+        if len(depths) < 3 or any(not 0.0 < d <= 2000.0 for d in depths):
+            ap.error(f"--depths-um {a.depths_um}: at least 3 depths in (0, 2000] um "
+                     "(two warm up, the third is profiled)")
     load0 = os.getloadavg()
     command = "benchmarks/sph_profile.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    for mode, run, stem in (("resolve_profile", lambda rs: resolve_profile(rs), "sph_resolve_profile"),
+    for mode, run, stem in (("resolve_profile", lambda rs: resolve_profile(rs, depths), "sph_resolve_profile"),
                             ("step_cost", lambda rs: step_cost(rs, a.steps), "sph_step_cost")):
         if getattr(a, mode):
             res = {"command": command, "numba_threads": int(__import__("numba").get_num_threads()),

@@ -1,0 +1,120 @@
+"""What a re-solve's hold does window by window, and where the settle test stops it.
+
+    NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/sph_hold_trace.py [--resolution 8]
+        [--settle-damping-ratio 0.2] [--windows 8] [--tag NAME]
+
+The rig's SPH specimen (FC weld, CF-Issa, 22.4 mm) pressed by re-solves to 20, 60, ...
+460 um and then tilted 2, 4, 6 mrad at 460 um, each hold run for `--windows` half-transit
+windows whatever the settle test says (settle tolerance set to nothing), so the last
+window's mean wrench is the reference the earlier windows are compared with. Per window:
+the mean wrench (N, N.m), the foam's linear and angular momentum (kg m/s, about the cage's
+bottom-face centre, kg m^2/s) at the window's start and end, the kinetic energy (J). Per
+hold: the window where the default settle test (two successive window means within 1 %
+of the load, KE/IE below 0.05) would have stopped, and that window's axial force error
+against the reference (% of the load scale, max(|Fz|, 50 N)). Writes
+benchmarks/results/sph_hold_trace_<N>[_<tag>].json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from solver.sph.specimen import LEVER_M, SphFoam, SphOptions
+
+OUT = Path(__file__).parent / "results"
+DEPTHS_UM = (20, 60, 100, 140, 180, 220, 260, 300, 340, 400, 460)
+TILTS_RAD = (0.002, 0.004, 0.006)
+
+
+def default_stop(ws: list[dict], o: SphOptions) -> int:
+    """1-based window where SphOptions' default settle test ends the hold (0: none)."""
+    d = SphOptions()
+    for k in range(1, len(ws)):
+        w, prev = np.asarray(ws[k]["w"]), np.asarray(ws[k - 1]["w"])
+        tol = d.settle_tolerance * max(abs(w[2]), d.jump_floor_n)
+        loaded = abs(w[2]) > d.jump_floor_n
+        if np.all(np.abs(w[:3] - prev[:3]) <= tol) and np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M) \
+                and (ws[k]["ke_ratio"] <= d.ke_ratio_max or not loaded):
+            return k + 1
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--resolution", type=int, default=8)
+    ap.add_argument("--settle-damping-ratio", type=float, default=SphOptions().settle_damping_ratio)
+    ap.add_argument("--windows", type=int, default=8)
+    ap.add_argument("--tag", default="")
+    a = ap.parse_args(argv)
+    if a.windows < 3:
+        ap.error(f"--windows {a.windows}: at least 3 (the last is the reference)")
+    log: list[dict] = []
+    window_mean = SphFoam._window_mean
+
+    def traced(self, duration):
+        sim, c = self.sim, self.body.position
+
+        def momenta():
+            p = sim.p
+            return ((p.mass[:, None] * p.v).sum(0).tolist(),
+                    (p.mass[:, None] * np.cross(p.x - c, p.v)).sum(0).tolist())
+        P0, L0 = momenta()
+        t0 = sim.t
+        w, ke = window_mean(self, duration)
+        P1, L1 = momenta()
+        log.append({"resolve": len(self.records), "duration_s": sim.t - t0, "w": w.tolist(),
+                    "P0": P0, "P1": P1, "L0": L0, "L1": L1, "ke_ratio": ke,
+                    "kinetic_j": sim.kinetic_j})
+        return w, ke
+    SphFoam._window_mean = traced
+    o = SphOptions(resolution=a.resolution, settle_tolerance=1e-12, settle_max_windows=a.windows,
+                   settle_damping_ratio=a.settle_damping_ratio)
+    foam = SphFoam("CF-Issa", o)
+    block = foam.initial_state()
+    poses = [[0.0, 0.0, -d * 1e-6, 0.0, 0.0, 0.0] for d in DEPTHS_UM] + \
+        [[0.0, 0.0, -DEPTHS_UM[-1] * 1e-6, 0.0, r, 0.0] for r in TILTS_RAD]
+    t = time.perf_counter()
+    for q in poses:
+        foam.resolve(block, np.array(q))
+    SphFoam._window_mean = window_mean
+    holds = []
+    for r in range(len(poses)):
+        ws = [e for e in log if e["resolve"] == r]
+        W = np.array([e["w"] for e in ws])
+        scale = max(abs(W[-1, 2]), SphOptions().jump_floor_n)
+        err = 100.0 * (W[:, 2] - W[-1, 2]) / scale
+        k = default_stop(ws, o)
+        holds.append({"pose": poses[r], "fz_reference_n": float(W[-1, 2]),
+                      "fz_error_pct_by_window": err.tolist(),
+                      "default_test_stops_at_window": k,
+                      "fz_error_pct_there": float(err[k - 1]) if k else None,
+                      "windows": ws})
+    stops = [h["default_test_stops_at_window"] for h in holds[1:] if h["default_test_stops_at_window"]]
+    errs = [abs(h["fz_error_pct_there"]) for h in holds[1:] if h["fz_error_pct_there"] is not None]
+    E = np.abs(np.array([h["fz_error_pct_by_window"] for h in holds[1:]]))
+    res = {"command": "benchmarks/sph_hold_trace.py " + " ".join(argv or []),
+           "resolution": a.resolution, "settle_damping_ratio": a.settle_damping_ratio,
+           "transit_s": foam.transit_s, "window_s": o.settle_window_transits * foam.transit_s,
+           "hold_damping_per_s": foam.hold_damping_per_s,
+           "column_mode_rad_s": math.pi * foam.wave_speed / (2.0 * o.edge_m),
+           "summary": {"holds": len(holds) - 1, "note": "the first hold (the approach) left out",
+                       "median_abs_fz_error_pct_by_window": np.median(E, 0).tolist(),
+                       "max_abs_fz_error_pct_by_window": E.max(0).tolist(),
+                       "default_stop_window_median": float(np.median(stops)) if stops else None,
+                       "default_stop_abs_error_pct_median": float(np.median(errs)) if errs else None,
+                       "default_stop_abs_error_pct_max": float(np.max(errs)) if errs else None},
+           "holds": holds, "wall_s": time.perf_counter() - t, "load_1min": os.getloadavg()[0]}
+    name = f"sph_hold_trace_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
+    (OUT / name).write_text(json.dumps(res, indent=1))
+    print(json.dumps(res["summary"], indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
