@@ -147,3 +147,28 @@ def test_a_bounded_cost_run_stopped_by_sigterm_keeps_every_resolve_and_tick(tmp_
     assert f["status"][0]["exit_status"] == "interrupted"
     assert f["raw_rows"] == round(f["status"][0]["rig_time_s"] * 1000.0)
     assert f["raw_last_time_s"] == pytest.approx(f["status"][0]["rig_time_s"], abs=1.5e-3)
+
+
+def test_the_same_answer_verdict_uses_the_trust_region_tolerance():
+    """benchmarks/sph_ab_compare.py: a variant is the same answer when every 1-4 kN
+    point is within 3 % + 1 um (subsidence) and 5 % + 0.01 deg (rotation) of the base:
+    2.00 -> 2.06 mm (3 % + 1 um = 0.061 mm) passes, 2.062 mm does not; 10 -> 10.5 deg
+    (0.51 deg allowed) passes, 10.52 does not; a point the variant never reached fails."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from sph_ab_compare import compare
+
+    def run(sub4, rot4, steps, last="4kN"):
+        at = {p: {"subsidence_mm": 0.5 * k, "rotation_deg": 2.5 * k}
+              for k, p in enumerate(("1kN", "2kN", "3kN", "4kN"), 1) if p <= last}
+        if "4kN" in at:
+            at["4kN"] = {"subsidence_mm": sub4, "rotation_deg": rot4}
+        return {"at": at, "summary": {"sph_steps": steps, "resolves": 10}, "sph_wall_s": 1.0,
+                "rotation_steepens_at_n": 2000.0}
+    base = run(2.0, 10.0, 1000)
+    ok = compare(base, run(2.06, 10.5, 900))
+    assert ok["same_answer"] and ok["steps_change_pct"] == pytest.approx(-10.0)
+    assert not compare(base, run(2.062, 10.0, 900))["same_answer"]
+    assert not compare(base, run(2.0, 10.52, 900))["same_answer"]
+    assert not compare(base, run(2.0, 10.0, 900, last="3kN"))["same_answer"]
