@@ -114,9 +114,11 @@ class SphOptions:
                                          # 1 % of 50 N = 0.5 N against the 1 N a jump may
                                          # have), so the region ratchets down to 1.5 N and
                                          # the toe below 100 N took 35 of FC 20's 161
-                                         # re-solves at 2-3 N each; 7.5 N (its initial size
-                                         # there) is the trial value (benchmarks/results/
-                                         # sph_toe_ab_8.json)
+                                         # re-solves at 2-3 N each. 7.5 N (its initial size
+                                         # there) at 8 per edge: FC -3.6 % steps, the same
+                                         # answer; BSJ -19 %, but its 2 kN subsidence -3.7 %
+                                         # and post-collapse tilt 1.58 -> 1.92 deg: kept off
+                                         # (benchmarks/results/sph_toe_ab_8.json)
     scale_from_peak: bool = True         # once the load has fallen below unload_share of
     unload_share: float = 0.4            # the largest |Fz| the SPH has answered, the jump,
                                          # force-region and settle tolerances are shares
