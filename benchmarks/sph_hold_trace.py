@@ -11,8 +11,10 @@ the mean wrench (N, N.m), the foam's linear and angular momentum (kg m/s, about 
 bottom-face centre, kg m^2/s) at the window's start and end, the kinetic energy (J). Per
 hold: the window where the default settle test (two successive window means within 1 %
 of the load, KE/IE below 0.05) would have stopped, and that window's axial force error
-against the reference (% of the load scale, max(|Fz|, 50 N)). Writes
-benchmarks/results/sph_hold_trace_<N>[_<tag>].json.
+against the reference (% of the load scale, max(|Fz|, 50 N)), and the same for the
+default test with a momentum condition added (`momentum_stop`). Writes
+benchmarks/results/sph_hold_trace_<N>[_<tag>].json; `--rescore TRACE.json` scores the
+stop rules again on a written trace without running the SPH.
 """
 from __future__ import annotations
 
@@ -32,17 +34,60 @@ DEPTHS_UM = (20, 60, 100, 140, 180, 220, 260, 300, 340, 400, 460)
 TILTS_RAD = (0.002, 0.004, 0.006)
 
 
-def default_stop(ws: list[dict], o: SphOptions) -> int:
-    """1-based window where SphOptions' default settle test ends the hold (0: none)."""
+def window_test(ws: list[dict], k: int) -> bool:
+    """SphOptions' default settle test at window k (0-based, k >= 1): the window means of
+    k - 1 and k within 1 % of the load (moments over the lever), KE/IE below 0.05."""
+    d = SphOptions()
+    w, prev = np.asarray(ws[k]["w"]), np.asarray(ws[k - 1]["w"])
+    tol = d.settle_tolerance * max(abs(w[2]), d.jump_floor_n)
+    loaded = abs(w[2]) > d.jump_floor_n
+    return bool(np.all(np.abs(w[:3] - prev[:3]) <= tol) and np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M)
+                and (ws[k]["ke_ratio"] <= d.ke_ratio_max or not loaded))
+
+
+def default_stop(ws: list[dict]) -> int:
+    """1-based window where the default settle test ends the hold (0: none)."""
+    return next((k + 1 for k in range(1, len(ws)) if window_test(ws, k)), 0)
+
+
+def momentum_stop(ws: list[dict], omega: float, share: float) -> int:
+    """1-based window where the default test AND a momentum condition would stop the
+    hold (0: none): omega |P_z| + |dP_z| / T within `share` of the load scale, P_z the
+    foam's axial momentum at the window's ends (the larger), dP_z its change over the
+    window of length T. The column mode's force error and the foam's momentum are in
+    quadrature, so the pair is small only when the oscillation is, not at its turning
+    point where the window-to-window change vanishes."""
     d = SphOptions()
     for k in range(1, len(ws)):
-        w, prev = np.asarray(ws[k]["w"]), np.asarray(ws[k - 1]["w"])
-        tol = d.settle_tolerance * max(abs(w[2]), d.jump_floor_n)
-        loaded = abs(w[2]) > d.jump_floor_n
-        if np.all(np.abs(w[:3] - prev[:3]) <= tol) and np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M) \
-                and (ws[k]["ke_ratio"] <= d.ke_ratio_max or not loaded):
+        if not window_test(ws, k):
+            continue
+        w = ws[k]
+        p0, p1 = w["P0"][2], w["P1"][2]
+        est = omega * max(abs(p0), abs(p1)) + abs(p1 - p0) / w["duration_s"]
+        if est <= share * max(abs(w["w"][2]), d.jump_floor_n):
             return k + 1
     return 0
+
+
+def stop_rules(res: dict, shares=(0.03, 0.05)) -> dict:
+    """The default test against it with the momentum condition at `shares`, scored on
+    the trace's holds (the first left out; a stop at the last window, the reference,
+    does not count): holds scored, median stop window, median and max |Fz error| (%)."""
+    out = {}
+    rules = [("default", default_stop)] + \
+        [(f"momentum {s:g}", lambda ws, s=s: momentum_stop(ws, res["column_mode_rad_s"], s))
+         for s in shares]
+    for name, rule in rules:
+        ks, errs = [], []
+        for h in res["holds"][1:]:
+            k = rule(h["windows"])
+            if 0 < k < len(h["windows"]):
+                ks.append(k)
+                errs.append(abs(h["fz_error_pct_by_window"][k - 1]))
+        out[name] = {"holds": len(ks), "stop_window_median": float(np.median(ks)) if ks else None,
+                     "abs_fz_error_pct_median": float(np.median(errs)) if errs else None,
+                     "abs_fz_error_pct_max": float(np.max(errs)) if errs else None}
+    return out
 
 
 def main(argv=None) -> int:
@@ -51,7 +96,16 @@ def main(argv=None) -> int:
     ap.add_argument("--settle-damping-ratio", type=float, default=SphOptions().settle_damping_ratio)
     ap.add_argument("--windows", type=int, default=8)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--rescore", default=None, metavar="TRACE.json",
+                    help="only score the stop rules on a trace this script wrote (no SPH)")
     a = ap.parse_args(argv)
+    if a.rescore:
+        path = Path(a.rescore)
+        res = json.loads(path.read_text())
+        res["summary"]["stop_rules"] = stop_rules(res)
+        path.write_text(json.dumps(res, indent=1))
+        print(json.dumps(res["summary"]["stop_rules"], indent=1))
+        return 0
     if a.windows < 3:
         ap.error(f"--windows {a.windows}: at least 3 (the last is the reference)")
     log: list[dict] = []
@@ -89,7 +143,7 @@ def main(argv=None) -> int:
         W = np.array([e["w"] for e in ws])
         scale = max(abs(W[-1, 2]), SphOptions().jump_floor_n)
         err = 100.0 * (W[:, 2] - W[-1, 2]) / scale
-        k = default_stop(ws, o)
+        k = default_stop(ws)
         holds.append({"pose": poses[r], "fz_reference_n": float(W[-1, 2]),
                       "fz_error_pct_by_window": err.tolist(),
                       "default_test_stops_at_window": k,
@@ -110,6 +164,7 @@ def main(argv=None) -> int:
                        "default_stop_abs_error_pct_median": float(np.median(errs)) if errs else None,
                        "default_stop_abs_error_pct_max": float(np.max(errs)) if errs else None},
            "holds": holds, "wall_s": time.perf_counter() - t, "load_1min": os.getloadavg()[0]}
+    res["summary"]["stop_rules"] = stop_rules(res)
     name = f"sph_hold_trace_{a.resolution}" + (f"_{a.tag}" if a.tag else "") + ".json"
     (OUT / name).write_text(json.dumps(res, indent=1))
     print(json.dumps(res["summary"], indent=1))

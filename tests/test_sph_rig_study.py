@@ -172,3 +172,24 @@ def test_the_same_answer_verdict_uses_the_trust_region_tolerance():
     assert not compare(base, run(2.062, 10.0, 900))["same_answer"]
     assert not compare(base, run(2.0, 10.52, 900))["same_answer"]
     assert not compare(base, run(2.0, 10.0, 900, last="3kN"))["same_answer"]
+
+
+def test_the_momentum_condition_refuses_a_hold_stop_at_the_turning_point():
+    """benchmarks/sph_hold_trace.py's stop rules on a made-up hold at 1 kN: windows 2 and
+    3 agree within 1 % (10 N), so the default test stops at window 3, but the foam still
+    carries momentum there (omega |P| = 75 N, 7.5 % of the load); the momentum condition
+    at 3 % waits for window 4, where the momentum has died down (0.75 N)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from sph_hold_trace import default_stop, momentum_stop
+    omega = 75_000.0
+
+    def win(fz, pz):
+        return {"w": [0.0, 0.0, fz, 0.0, 0.0, 0.0], "P0": [0.0, 0.0, pz], "P1": [0.0, 0.0, pz],
+                "duration_s": 1e-5, "ke_ratio": 1e-4}
+    ws = [win(900.0, 3e-3), win(1020.0, 2e-3), win(1025.0, 1e-3), win(1024.0, 1e-5),
+          win(1000.0, 0.0)]
+    assert default_stop(ws) == 3
+    assert momentum_stop(ws, omega, 0.03) == 4
+    assert momentum_stop(ws, omega, 0.10) == 3
