@@ -108,3 +108,88 @@ def test_bsj_follows_the_tilt_snap_when_the_joint_slips():
     assert np.all(m <= cap * 1.02 + 0.05)     # + the load cell's noise (N.m)
     _, _, ry = _curve(col)
     assert abs(ry[-1]) > np.radians(0.5)
+
+
+def test_a_bounded_cost_run_stopped_by_sigterm_keeps_every_resolve_and_tick(tmp_path):
+    """benchmarks/sph_cost.py (FC, 6 per edge) as the 32-per-edge cost run is made: a
+    SIGTERM after its third re-solve ends it as interrupted (exit 5, no traceback); the
+    .jsonl holds a row for each re-solve the summary counts, with its steps adding up
+    to the summary's SPH steps, and the HDF5 file every 1 kHz tick up to the stop."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    h5 = tmp_path / "fc6.h5"
+    p = subprocess.Popen([sys.executable, str(root / "benchmarks" / "sph_cost.py"), "fc", "6",
+                          "--out-h5", str(h5), "--results", str(tmp_path), "--tag", "t"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root)
+    log = tmp_path / "sph_cost_fc_6_t.jsonl"
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < 300:
+        if log.exists() and len(log.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, p.communicate()
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 5 and "Traceback" not in err, err
+    res = json.loads((tmp_path / "sph_cost_fc_6_t.json").read_text())
+    rows = [json.loads(ln) for ln in log.read_text().splitlines()]
+    s = res["summary"]
+    assert s["exit_status"] == "interrupted" and s["reason"] == "SIGTERM received"
+    assert len(rows) == s["resolves"] >= 3
+    assert sum(r["steps"] for r in rows) == s["sph_steps"] == rows[-1]["sph_steps"]
+    f = res["h5"]
+    assert f["status"][0]["exit_status"] == "interrupted"
+    assert f["raw_rows"] == round(f["status"][0]["rig_time_s"] * 1000.0)
+    assert f["raw_last_time_s"] == pytest.approx(f["status"][0]["rig_time_s"], abs=1.5e-3)
+
+
+def test_the_same_answer_verdict_uses_the_trust_region_tolerance():
+    """benchmarks/sph_ab_compare.py: a variant is the same answer when every 1-4 kN
+    point is within 3 % + 1 um (subsidence) and 5 % + 0.01 deg (rotation) of the base:
+    2.00 -> 2.06 mm (3 % + 1 um = 0.061 mm) passes, 2.062 mm does not; 10 -> 10.5 deg
+    (0.51 deg allowed) passes, 10.52 does not; a point the variant never reached fails."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from sph_ab_compare import compare
+
+    def run(sub4, rot4, steps, last="4kN"):
+        at = {p: {"subsidence_mm": 0.5 * k, "rotation_deg": 2.5 * k}
+              for k, p in enumerate(("1kN", "2kN", "3kN", "4kN"), 1) if p <= last}
+        if "4kN" in at:
+            at["4kN"] = {"subsidence_mm": sub4, "rotation_deg": rot4}
+        return {"at": at, "summary": {"sph_steps": steps, "resolves": 10}, "sph_wall_s": 1.0,
+                "rotation_steepens_at_n": 2000.0}
+    base = run(2.0, 10.0, 1000)
+    ok = compare(base, run(2.06, 10.5, 900))
+    assert ok["same_answer"] and ok["steps_change_pct"] == pytest.approx(-10.0)
+    assert not compare(base, run(2.062, 10.0, 900))["same_answer"]
+    assert not compare(base, run(2.0, 10.52, 900))["same_answer"]
+    assert not compare(base, run(2.0, 10.0, 900, last="3kN"))["same_answer"]
+
+
+def test_the_momentum_condition_refuses_a_hold_stop_at_the_turning_point():
+    """benchmarks/sph_hold_trace.py's stop rules on a made-up hold at 1 kN: windows 2 and
+    3 agree within 1 % (10 N), so the default test stops at window 3, but the foam still
+    carries momentum there (omega |P| = 75 N, 7.5 % of the load); the momentum condition
+    at 3 % waits for window 4, where the momentum has died down (0.75 N)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from sph_hold_trace import default_stop, momentum_stop
+    omega = 75_000.0
+
+    def win(fz, pz):
+        return {"w": [0.0, 0.0, fz, 0.0, 0.0, 0.0], "P0": [0.0, 0.0, pz], "P1": [0.0, 0.0, pz],
+                "duration_s": 1e-5, "ke_ratio": 1e-4}
+    ws = [win(900.0, 3e-3), win(1020.0, 2e-3), win(1025.0, 1e-3), win(1024.0, 1e-5),
+          win(1000.0, 0.0)]
+    assert default_stop(ws) == 3
+    assert momentum_stop(ws, omega, 0.03) == 4
+    assert momentum_stop(ws, omega, 0.10) == 3
