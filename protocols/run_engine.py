@@ -391,7 +391,8 @@ class RunEngine:
 
     def _jog(self, k: dict) -> SegmentOutcome:
         name = f"jog {AXES[axis_index(k['axis'])]}"
-        res = self.rig.jog(k["axis"], k["delta"], k["duration_s"], self._chunk_emitter(name, "jog"))
+        res = self.rig.jog(k["axis"], k["delta"], k["duration_s"], self._chunk_emitter(name, "jog"),
+                           keep_raw=False)
         return self._outcome(res, name)
 
     def _segment(self, k: dict) -> SegmentOutcome:
@@ -402,8 +403,9 @@ class RunEngine:
                 if k.get("to_start_axes") is None or ax in k["to_start_axes"]:
                     waveforms[ax] = move(sp[a], 0.0, k["to_start_s"])
         name, role = k["name"], k["role"]
+        # the rows go to the subscribers chunk by chunk; the outcome needs the last
         res = self.rig.start_step(name, waveforms, k["settle"], k["settle_max_s"],
-                                  self._chunk_emitter(name, role))
+                                  self._chunk_emitter(name, role), keep_raw=False)
         return self._outcome(res, name)
 
     def _outcome(self, res, step_name: str) -> SegmentOutcome:

@@ -61,7 +61,7 @@ class Acquisition:
         return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _filter_block(sos, zi, raw, first, every, out):
     """Low-pass every channel but time (column 0) of `raw` (n, channels) through the
     sections `sos` (k, 6: b0 b1 b2 a0 a1 a2, a0 = 1) from the state `zi` (k, 2,

@@ -110,10 +110,11 @@ class RigCommands:
         self.m.setpoint[a] = self._check_setpoint(a, int(self.m.modes()[a]), value)
         self.log.append(("set_setpoint", AXES[a], value))
 
-    def jog(self, axis: str, delta: float, duration_s: float = 1.0, on_chunk=None) -> SegmentResult:
+    def jog(self, axis: str, delta: float, duration_s: float = 1.0, on_chunk=None,
+            keep_raw: bool = True) -> SegmentResult:
         """Move one displacement-controlled axis by `delta` (m or rad) over duration_s
         (waveform time), then wait until it is within 10 encoder counts (0.05 s);
-        `on_chunk(raw, recorded)` streams the data as in start_step."""
+        `on_chunk(raw, recorded)` streams the data and `keep_raw` is as in start_step."""
         a = axis_index(axis)
         self._guard()
         if self.m.modes()[a] != DISPLACEMENT:
@@ -122,7 +123,8 @@ class RigCommands:
         end = self._check_setpoint(a, DISPLACEMENT, float(start) + float(delta))
         self.log.append(("jog", AXES[a], delta))
         settle = (a, 10.0 * self.m.config.encoder[a], 0.05)
-        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0, on_chunk)
+        return self.m.run(f"jog {AXES[a]}", {a: move(start, end, duration_s)}, settle, 5.0, on_chunk,
+                          keep_raw)
 
     def move_pose(self, pose, duration_s: float = 1.0, setting: str | None = None) -> SegmentResult:
         """Move every axis (all in displacement control) to `pose` relative to the
@@ -184,10 +186,12 @@ class RigCommands:
         self.log.append(("set_switch", name, value))
 
     def start_step(self, name: str, waveforms: dict[str, Waveform], settle=None,
-                   settle_max_s: float = 0.0, on_chunk=None) -> SegmentResult:
+                   settle_max_s: float = 0.0, on_chunk=None, keep_raw: bool = True) -> SegmentResult:
         """Run one plan step: {axis: waveform} (setpoints in each axis's mode units);
         `settle = (axis, tolerance, hold_s)` extends it until that axis has settled
-        (axis "all": every axis within `tolerance` encoder counts)."""
+        (axis "all": every axis within `tolerance` encoder counts). `on_chunk(raw,
+        recorded)` gets the rows as they come; with `keep_raw` False the result's raw
+        is the last row only (a caller that takes the rows from on_chunk: faster)."""
         self._guard()
         wf = {}
         modes = self.m.modes()
@@ -200,7 +204,7 @@ class RigCommands:
             a = SETTLE_ALL if settle[0] == "all" else axis_index(settle[0])
             settle = (a, float(settle[1]), float(settle[2]))
         self.log.append(("start_step", name))
-        return self.m.run(name, wf, settle, settle_max_s, on_chunk)
+        return self.m.run(name, wf, settle, settle_max_s, on_chunk, keep_raw)
 
     def emergency_stop(self) -> None:
         """Hold every axis where it is in displacement control and refuse motion (a

@@ -99,7 +99,8 @@ LCG_MASS = 0          # fixture mass below the cell (kg)
 LCG_RCX, LCG_RCY, LCG_RCZ = 1, 2, 3         # its centre of mass in the cell frame (m)
 LCG_COMP = 4          # gravity compensation on (0 | 1)
 LCG_AT_ZERO = 5       # 6: gravity reading at auto-zero (N, N.m)
-NLCG = 11
+LCG_XTALK = 11        # crosstalk on (0 | 1): the crosstalk matrix is not the identity
+NLCG = 12
 
 # ---------------------------------------------------------------- monitor rows
 MON_CH, MON_LO, MON_HI, MON_ACT = 0, 1, 2, 3   # channel (FB_*), low, high (SI), action code

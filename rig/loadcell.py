@@ -8,10 +8,12 @@ Reading (rig axes, N and N.m, compressive VL positive):
 W_gravity is the weight of the fixture mass hanging below the cell (mass m, centre
 of mass r_c in the cell frame), seen in the cell frame as it tilts (small angles):
 F = (m g ry, -m g rx, -m g), M = r_c x F. Auto-zero stores the mean raw reading and
-the pose at that moment. C is the identity unless a crosstalk matrix is given.
+the pose at that moment. C is the identity unless a crosstalk matrix is given; with
+the identity the reading skips the product (its row sums are the diagonal terms to
+the bit: the other terms add exact zeros for a finite wrench).
 Noise: white, Gaussian, `LC_NOISE` standard deviation per channel, drawn per reading
 from a seeded generator (rig/noise.py). Arrays: `lcp[channel, LC_*]`, `lcx` (6x6
-crosstalk), `lcg` = (m, rcx, rcy, rcz, comp on, g-reading at zero x6); indices in
+crosstalk), `lcg` = (m, rcx, rcy, rcz, comp on, g-reading at zero x6, crosstalk on); indices in
 rig/layout.py.
 """
 from __future__ import annotations
@@ -21,7 +23,7 @@ from numba import njit
 
 from rig.noise import normal, stream
 from rig.layout import (LC_NOISE, LC_OFFSET, LC_ZERO, LCG_AT_ZERO, LCG_COMP, LCG_MASS,
-                        LCG_RCX, LCG_RCY, LCG_RCZ, NLC, NLCG)
+                        LCG_RCX, LCG_RCY, LCG_RCZ, LCG_XTALK, NLC, NLCG)
 GRAVITY_M_S2 = 9.80665
 
 
@@ -48,10 +50,15 @@ def read_sample(lcp, lcx, lcg, w_spec, pose, rng, gw, out):
     noise-free); `gw` is scratch for the gravity wrench."""
     gravity_wrench(lcg, pose, gw)
     noisy = rng.shape[0] > 0
+    xtalk = lcg[LCG_XTALK] != 0.0
     for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += lcx[i, j] * (w_spec[j] + gw[j])
+        if xtalk:
+            acc = 0.0
+            for j in range(6):
+                acc += lcx[i, j] * (w_spec[j] + gw[j])
+        else:
+            # the identity's row sum: its off-diagonal terms add exact zeros
+            acc = w_spec[i] + gw[i]
         acc += lcp[i, LC_OFFSET] - lcp[i, LC_ZERO]
         if noisy:
             acc += lcp[i, LC_NOISE] * normal(rng)
@@ -74,6 +81,7 @@ def arrays(offset, noise, crosstalk=None, mass_kg=0.0, com_m=(0.0, 0.0, 0.0),
     lcp[:, LC_NOISE] = noise
     lcx = np.eye(6) if crosstalk is None else np.array(crosstalk, dtype=float)
     lcg = np.zeros(NLCG)
+    lcg[LCG_XTALK] = 0.0 if np.array_equal(lcx, np.eye(6)) else 1.0
     lcg[LCG_MASS] = mass_kg
     lcg[LCG_RCX:LCG_RCZ + 1] = com_m
     lcg[LCG_COMP] = 1.0 if compensate else 0.0

@@ -9,6 +9,7 @@ and then calls this class.
 """
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ CHUNK_RIG_S = 5.0
 @dataclass
 class SegmentResult:
     label: str
-    raw: np.ndarray            # (n, NREC) at the tick
+    raw: np.ndarray            # (n, NREC) at the tick (the last row only: keep_raw=False)
     recorded: np.ndarray       # (m, NREC) filtered, at the record rate
     exit_code: int
     detail: int
@@ -76,6 +77,9 @@ class Machine:
         self._wi = np.zeros(6, dtype=np.int64)
         self._work = np.zeros((NWORK, NFB))
         self._rng = np.zeros(1, dtype=np.uint64)   # the noise state, re-seeded per chunk
+        # the raw record's buffers (`_rows`): a segment's, and a chunk's (keep_raw=False)
+        self._rec = np.empty((0, NREC))
+        self._chunk_rec = np.empty((0, NREC))
         fx = config.fixtures[fixture]
         self.lcp, self.lcx, self.lcg = loadcell_arrays(config.lc_offset, config.lc_noise,
                                                        config.crosstalk, fx.mass_kg, fx.com_m,
@@ -153,6 +157,20 @@ class Machine:
         self.monitors = list(monitors)
 
     # -------------------------------------------------------------- running
+    def _rows(self, name: str, n: int) -> np.ndarray:
+        """(n, NREC) rows for the raw record from the machine's buffer attribute `name`
+        (`_rec`: a segment's; `_chunk_rec`: a chunk's), reused when no view of it is
+        alive any more (the last result dropped, no subscriber keeping a block), else
+        a new one. A new array's pages come fresh from the kernel, which zeroes each
+        on first touch: 35 MB of rows and a few percent of an FC plan. The loop writes
+        every row it runs in full; rows past the ones it ran are never read."""
+        buf = getattr(self, name)
+        # references: the attribute, `buf` and getrefcount's argument; a view adds one
+        if buf.shape[0] < n or sys.getrefcount(buf) > 3:
+            buf = np.empty((n, NREC))
+            setattr(self, name, buf)
+        return buf[:n]
+
     def _seg_array(self, wf_end: float, max_rig_s: float, settle) -> np.ndarray:
         c = self.config
         seg = np.zeros(NSEG)
@@ -173,14 +191,18 @@ class Machine:
         return seg
 
     def run(self, label: str, waveforms: dict[int, Waveform], settle=None,
-            settle_max_rig_s: float = 0.0, on_chunk=None) -> SegmentResult:
+            settle_max_rig_s: float = 0.0, on_chunk=None, keep_raw: bool = True) -> SegmentResult:
         """Run one segment: axis -> waveform (others hold their setpoint).
 
         The segment lasts the longest waveform (waveform time) plus, with
         `settle = (axis, tolerance, hold_rig_s)`, until that axis's error stays
         within tolerance for hold_rig_s (at most `settle_max_rig_s` more). The
         compiled loop comes back every CHUNK_RIG_S of rig time so `on_chunk(raw,
-        recorded)` can stream the data (the recorder flushes it)."""
+        recorded)` can stream the data (the recorder flushes it). With `keep_raw`
+        False the result's `raw` is the last row only: a caller that takes the rows
+        from on_chunk (the plan runner) then leaves the loop one chunk's buffer to
+        write (1 MB, reused while no block of it is kept) instead of the segment's
+        (30 MB for the SOP's ramp, fresh pages)."""
         if self.estopped:
             raise RigError("rig", "emergency-stopped", "reset the emergency stop first")
         self.stop_requested = False
@@ -191,8 +213,8 @@ class Machine:
         wt, wv, wn = pack(wfs)
         n = int(seg[SEG_MAXTICKS])
         chunk = self.clock.ticks(CHUNK_RIG_S)
-        # every row the loop runs it writes in full, rows past `done` are never read
-        rec = np.empty((n, NREC))
+        rec = self._rows("_rec", n) if keep_raw else None
+        last = np.zeros((0, NREC))
         mon = monitor_array(self.monitors)
         kernel = self.specimen.kernel()
         t0 = time.perf_counter()
@@ -203,12 +225,19 @@ class Machine:
             seg[SEG_MAXTICKS] = min(chunk, n - done)
             seg[SEG_SEED] = (self.config.noise_seed + 7919 * self.segments + done) % (2 ** 31)
             noise = noise_stream(int(seg[SEG_SEED]), seg[SEG_NOISE] != 0.0, self._rng)
+            if keep_raw:
+                out = rec[done:]
+            else:
+                out = block = None      # the last chunk's views gone: its buffer is free
+                out = self._rows("_chunk_rec", int(seg[SEG_MAXTICKS]))
             ticks, code, detail = run_segment(seg, self.ax, self.gains.table, self.pst, wt, wv,
                                               wn, self.lcp, self.lcx, self.lcg, mon, kernel.kind,
-                                              kernel.par, kernel.state, self.wspec, rec[done:],
+                                              kernel.par, kernel.state, self.wspec, out,
                                               noise, self._wi, self._work)
-            block = rec[done:done + ticks]
+            block = out[:ticks]
             done += ticks
+            if not keep_raw and ticks:
+                last = block[-1:].copy()
             blocks.append(self.acq.process(block))
             if on_chunk is not None:
                 on_chunk(block, blocks[-1])
@@ -229,7 +258,7 @@ class Machine:
             elif code != EXIT_TIMEOUT:
                 break
         wall = time.perf_counter() - t0
-        raw = rec[:done]
+        raw = rec[:done] if keep_raw else last
         self.segments += 1
         self.rig_time_s += done * self.clock.tick_s
         if done:

@@ -89,7 +89,7 @@ def _oscillating(ax, a, e, win_end, ratio, count, sustained):
     return ax[a, AX_GROW] >= count or ax[a, AX_SUST] >= sustained
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 kind, spar, sstate, wspec, rec, noise, wi, work):
     """Run ticks until the segment ends or an event; returns (ticks, exit code, detail).
@@ -104,6 +104,15 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
     settle_axis = int(seg[SEG_SETTLE_AXIS])
     settle_need = int(seg[SEG_SETTLE_TICKS])
     win = int(seg[SEG_OSC_WIN])
+    # the segment's constants in locals: the loop's stores may alias any array, so a
+    # value read from `seg` inside it would be read again every tick
+    tau0 = seg[SEG_TAU0]
+    t0 = seg[SEG_T0]
+    wf_end = seg[SEG_WFEND]
+    osc_ratio = seg[SEG_OSC_RATIO]
+    osc_count = seg[SEG_OSC_COUNT]
+    osc_sust = seg[SEG_OSC_SUST]
+    settle_tol = seg[SEG_SETTLE_TOL]
     wi[:] = 0
     load = work[WK_LOAD]
     gw = work[WK_GRAVITY]
@@ -114,10 +123,10 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
     fb = work[WK_FB]
     settled = 0
     unstable = -1
+    for a in range(6):
+        pose[a] = ax[a, AX_X]       # then kept by each tick's servo step (respond reads it)
     for i in range(nmax):
-        tau = seg[SEG_TAU0] + speed * (i * dt)
-        for a in range(6):
-            pose[a] = ax[a, AX_X]
+        tau = tau0 + speed * (i * dt)
         read_sample(lcp, lcx, lcg, wspec, pose, noise, gw, load)
         win_end = win > 0 and (i + 1) % win == 0
         for a in range(6):
@@ -129,8 +138,7 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 err[a] = r[a] - y
                 v = pid_step(gains[1, a], pst[a], r[a], y, dt)
                 ax[a, AX_U] = ax[a, AX_UREF] - v
-                if _oscillating(ax, a, err[a], win_end, seg[SEG_OSC_RATIO], seg[SEG_OSC_COUNT],
-                                seg[SEG_OSC_SUST]):
+                if _oscillating(ax, a, err[a], win_end, osc_ratio, osc_count, osc_sust):
                     unstable = a
             else:
                 err[a] = r[a] - rel[a]
@@ -140,7 +148,7 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
             pose[a] = ax[a, AX_X]
         status = respond(kind, spar, sstate, pose, wspec)
         # rec[i, col], not a row view: a view costs two atomic reference counts a tick
-        rec[i, REC_TIME] = seg[SEG_T0] + (i + 1) * dt
+        rec[i, REC_TIME] = t0 + (i + 1) * dt
         for a in range(6):
             rec[i, REC_LOAD + a] = load[a]
             rec[i, REC_POSE + a] = rel[a]
@@ -164,15 +172,15 @@ def run_segment(seg, ax, gains, pst, wt, wv, wn, lcp, lcx, lcg, mon,
                 return i + 1, EXIT_MONITOR, k
         if status == STATUS_RESOLVE:
             return i + 1, EXIT_RESOLVE, -1
-        if tau >= seg[SEG_WFEND]:
+        if tau >= wf_end:
             if settle_axis < 0:
                 return i + 1, EXIT_DONE, -1
             if settle_axis == SETTLE_ALL:
                 ok = True
                 for a in range(6):
-                    ok = ok and abs(err[a]) <= seg[SEG_SETTLE_TOL] * ax[a, AX_ENC]
+                    ok = ok and abs(err[a]) <= settle_tol * ax[a, AX_ENC]
             else:
-                ok = abs(err[settle_axis]) <= seg[SEG_SETTLE_TOL]
+                ok = abs(err[settle_axis]) <= settle_tol
             settled = settled + 1 if ok else 0
             if settled >= settle_need:
                 return i + 1, EXIT_DONE, -1

@@ -60,7 +60,7 @@ _MAX_STEP = 1e-3     # a Newton step is limited to 1 mrad: the friction law is p
 _STILL = 1e-13       # a Newton step below this (rad) moves nothing the foam can resolve
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _cage_pose(pose, phi0, phi1, L, cp):
     thx = pose[3] + phi0
     thy = pose[4] + phi1
@@ -72,7 +72,7 @@ def _cage_pose(pose, phi0, phi1, L, cp):
     cp[5] = pose[5]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _joint_torque(fpar, state, phi0, phi1, fmag):
     """Regularised Coulomb torque on the cage (N.m) and its closed-form Jacobian:
     (tx, ty, j00, j01, j10, j11, slipped x, slipped y)."""
@@ -97,7 +97,7 @@ def _joint_torque(fpar, state, phi0, phi1, fmag):
     return tx, ty, j00, j01, j10, j11, phi0, phi1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _foam_moment(kind, fpar, state, pose, phi0, phi1, commit, wf, cp):
     """Foam wrench for tilt phi; returns (status, g_x, g_y, |F|, r_z): the moment of
     the foam's wrench about the joint centre (N.m), without the joint's torque.
@@ -119,7 +119,7 @@ def _foam_moment(kind, fpar, state, pose, phi0, phi1, commit, wf, cp):
     return status, gx, gy, fmag, gz
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _measure_jacobian(kind, fpar, state, pose, phi0, phi1, gx, gy, wf, cp):
     """Forward-difference d g / d phi at phi (no commit) into state[S_J_JAC]."""
     h = _FD_STEP
@@ -139,7 +139,7 @@ def _put_back(state, lo, hi, copy):
         state[k] = state[copy + k]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def respond_bsj(kind, fpar, state, pose, wrench):
     """Rig wrench at the ball centre for rig pose `pose`; commits the equilibrium
     (nothing when it fails: STATUS_FAILED, residual in state[S_J_FAIL]).

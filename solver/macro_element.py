@@ -96,14 +96,22 @@ def elastic_stiffness(mpar, m, po=0):
 @njit(cache=True, inline="always")
 def _backbone_floor(mpar, m, kappa, po):
     """A lower bound (N) of foam m's backbone Q at kappa >= 0 without its exp:
-    1 - exp(-x) >= x / (1 + x)."""
+    1 - exp(-x) >= x / (1 + x) = kappa / (K1 + kappa), x = kappa / K1.
+
+    Only a bound: a patch at or below it is off its surface, so the bound decides
+    when its exp is taken, never a number (the gap, about x^2 / 2 of Q1 at small x,
+    is far above the rounding of either form; the yield test's 1e-10 tolerance
+    covers the rest). Hence one division (kappa / (K1 + kappa), not x / (1 + x)),
+    and no term for a foam of weight 0 (chi = 0: CF-Issa's set)."""
     q = 0.0
     chi = mpar[po + P_MIX]
     for f in range(2):
         b = FOAM0 + f * NFOAM
         wgt = 1.0 - chi if f == m else chi
-        x = kappa / mpar[po + b + B_K1]
-        q += wgt * (mpar[po + b + B_Q0] + mpar[po + b + B_Q1] * (x / (1.0 + x))
+        if wgt == 0.0:
+            continue
+        q += wgt * (mpar[po + b + B_Q0]
+                    + mpar[po + b + B_Q1] * (kappa / (mpar[po + b + B_K1] + kappa))
                     + mpar[po + b + B_KP] * kappa)
     return q
 
@@ -184,16 +192,21 @@ def macro_wrench(mpar, state, cp, commit, w):
     return _wrench(mpar, 0, state, 0, cp, commit, w)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _wrench(mpar, po, state, so, cp, commit, w):
     """Foam wrench on the cage (N, N.m; world axes, about its bottom-face centre) for the
     cage pose cp (m, rotation vector rad, relative to the zero-load rest pose); this
     model's parameters start at mpar[po], its state at state[so] (offsets, not views:
     a view costs two atomic reference counts a call, a fifth of a tick).
     Commits crushing, slip and dissipation into `state` when `commit` (its scratch
-    entries W_* are overwritten either way). Returns 0, or 2 if the response is not
-    finite (state untouched)."""
+    entries W_* are overwritten either way). Returns 0, or 2 if the pose or the
+    response is not finite (state untouched)."""
     n = NPATCH
+    for i in range(6):
+        if not math.isfinite(cp[i]):
+            # the response check alone misses this: a NaN subsidence fails every
+            # contact test, so it would read as out of contact and be committed
+            return 2
     # rotation matrix entries used (Rodrigues): the tilt sines and the spin map
     kx, ky, kz = cp[3], cp[4], cp[5]
     th = math.sqrt(kx * kx + ky * ky + kz * kz)

@@ -124,6 +124,31 @@ def test_crosstalk_matrix_mixes_the_channels():
     assert out[0] == pytest.approx(10.0) and out[2] == pytest.approx(1000.0)
 
 
+def test_identity_crosstalk_skips_the_product_to_the_bit():
+    """A cell without a crosstalk matrix (the identity, LCG_XTALK 0) skips the 6 x 6
+    product: the identity's off-diagonal terms add exact zeros for a finite wrench, so
+    its readings equal those with the product forced on bit for bit (zero wrenches
+    and loads of either sign, tilts, offsets, noise and gravity drawn at random); a
+    matrix that is not the identity turns the product on."""
+    from rig.layout import LCG_XTALK
+    gen = np.random.default_rng(9)
+    fast, full, gw = np.zeros(6), np.zeros(6), np.zeros(6)
+    for k in range(300):
+        w = gen.normal(0.0, 10.0 ** gen.uniform(-3, 4), 6) * (k % 7 != 0)
+        pose = gen.normal(0.0, 1e-2, 6)
+        lcp, lcx, lcg = arrays(gen.normal(0.0, 5.0, 6), np.full(6, 0.3 * (k % 2)), None,
+                               gen.uniform(0.0, 2.0), gen.normal(0.0, 0.05, 3), bool(k % 3))
+        auto_zero(lcp, lcx, lcg, gen.normal(0.0, 50.0, 6), gen.normal(0.0, 1e-2, 6))
+        assert lcg[LCG_XTALK] == 0.0
+        read(lcp, lcx, lcg, w, pose, stream(k, k % 2 == 1), gw, fast)
+        lcg[LCG_XTALK] = 1.0
+        read(lcp, lcx, lcg, w, pose, stream(k, k % 2 == 1), gw, full)
+        assert fast.tobytes() == full.tobytes()
+    C = np.eye(6)
+    C[4, 1] = 1e-3
+    assert arrays(np.zeros(6), np.zeros(6), C)[2][LCG_XTALK] == 1.0
+
+
 def test_the_record_filter_writes_no_subnormal_numbers():
     """A channel that returns to exactly zero: the 50 Hz filter's decay used to pass
     through subnormal doubles (4.94e-324 in /recorded); they are flushed to zero."""

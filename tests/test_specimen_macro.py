@@ -282,3 +282,62 @@ def test_closed_form_consistency_solve_agrees_with_a_general_solve():
         assert z2 == pytest.approx(cx @ x, rel=tol, abs=tol * np.abs(cx) @ np.abs(x))
         checked += 1
     assert checked > 300
+
+
+@pytest.mark.parametrize("material", ["CF-Issa", "CF-Schulze"])
+def test_the_backbone_floor_decides_only_when_an_exp_is_taken(material, monkeypatch):
+    """The floor skip changes no number: the compiled kernel (patches below the floor
+    skip their exp until a flow solve needs them) against the same kernel run as
+    Python with the skip off (a floor of -inf: every patch's backbone evaluated every
+    pass), along an FC-like load path (a push to 3 mm with a tilt into the weak half
+    to 12 deg, a lateral drift and a twist, then an unload and a reload past it):
+    the wrench, the status and the committed state to the bit at every step (the
+    scratch differs: a skipped patch's residual is not written). CF-Schulze mixes its
+    foams (chi > 0: both terms of the floor), CF-Issa not."""
+    import solver.macro_element as me
+    mpar = me.load_params(material).packed()
+    helpers = ("backbone", "elastic_stiffness", "_yield_residual", "_solve_active",
+               "_plastic_tilts")
+    n = 240
+    t = np.concatenate([np.linspace(0.0, 1.0, n), np.linspace(1.0, 0.6, n // 4),
+                        np.linspace(0.6, 1.15, n // 2)])
+    poses = np.zeros((t.size, 6))
+    poses[:, 0] = 2e-4 * np.sin(3.0 * t)
+    poses[:, 1] = -1e-4 * t
+    poses[:, 2] = -3e-3 * t
+    poses[:, 4] = -math.radians(12.0) * t ** 2
+    poses[:, 5] = 0.02 * t
+    runs = []
+    for compiled in (True, False):
+        if not compiled:            # all of it as Python: nothing to compile
+            for name in helpers:
+                monkeypatch.setattr(me, name, getattr(me, name).py_func)
+            monkeypatch.setattr(me, "_backbone_floor", lambda mpar, m, kappa, po: -math.inf)
+        st = initial_state()
+        w = np.zeros(6)
+        out = []
+        for cp in poses:
+            status = (me.macro_wrench(mpar, st, cp, True, w) if compiled
+                      else me._wrench.py_func(mpar, 0, st, 0, cp, True, w))
+            out.append((status, w.tobytes(), st[:L.W_D].tobytes()))
+        runs.append(out)
+    assert runs[0] == runs[1]
+    assert runs[0][-1][0] == 0
+    kappa = np.frombuffer(runs[0][-1][2])[L.S_KAPPA:L.S_KAPPA + L.NPATCH]
+    assert kappa.max() > 1e-3             # the path crushes: the flow solves ran
+
+
+def test_a_non_finite_response_is_refused_and_commits_nothing():
+    """numba's numpy error model (no division checks, so a zero divisor gives inf or
+    NaN, no exception) leaves the kernel's guards to catch a non-finite pose or
+    result: each returns status 2 and leaves the committed state as it was (a NaN
+    subsidence used to pass as out of contact, and be committed)."""
+    mpar = pack(VALUES)
+    st = initial_state()
+    w = np.zeros(6)
+    assert macro_wrench(mpar, st, np.array([0.0, 0.0, -2e-3, 0.0, -0.05, 0.0]), True, w) == 0
+    committed = st[:L.W_D].copy()
+    for bad in ([0.0, 0.0, np.nan, 0.0, 0.0, 0.0], [0.0, 0.0, -2e-3, np.inf, 0.0, 0.0],
+                [0.0, 0.0, -1e300, 0.0, 1e300, 0.0]):
+        assert macro_wrench(mpar, st, np.array(bad), True, w) == 2
+        assert st[:L.W_D].tobytes() == committed.tobytes()
