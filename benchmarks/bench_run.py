@@ -207,7 +207,7 @@ def main(argv=None) -> int:
               f"{p['cpu']['median_s']:.3f} s ({p['cpu']['min_s']:.3f}-{p['cpu']['max_s']:.3f}) "
               f"for {p['sim_s']:.1f} s -> {p['cpu']['realtime_factor']:.0f}x real time "
               f"(wall {p['wall']['median_s']:.3f} s)", flush=True)
-    for setup in SETUPS if not args.plan_only else ():
+    for setup in SETUPS if not (args.plan_only or args.replay) else ():
         for record in (False, True):
             c = cli_wall(setup, args.specimen, args.repeats, record)
             out["cli"][f"{setup}{'_out' if record else ''}"] = c
