@@ -15,7 +15,7 @@ The real-time factor is the rig time simulated (176.7 s for the FC SOP) over the
 seconds measured. Never asserted in tests (the machine is shared). Run
 `python benchmarks/bench_run.py [--repeats 5] [--specimen macro] [--plan-only] [--json FILE]`
 (`--save-poses FILE.npz`, then `--replay FILE.npz`: the specimen kernel alone on the
-SOP's recorded poses; `--serve`: a plan worker for `bench_run_ab.py --paired`);
+SOP's recorded poses);
 A/B against another tree: run this script with that tree as the working directory and
 on PYTHONPATH, interleaved with this one (the script measures, the tree is measured).
 """
@@ -75,24 +75,6 @@ def plan_cpu(setup: str, specimen: str | None, repeats: int) -> dict:
         sim = s["sim_s"]
         assert s.get("exit_status", "success") == "success", s.get("reason")
     return {"sim_s": round(sim, 3), "cpu": _stats(cpu, sim), "wall": _stats(wall, sim)}
-
-
-def serve(specimen: str | None) -> None:
-    """A worker for `bench_run_ab.py --paired`: warm up both setups, print "ready", then
-    for each setup name read from stdin run one plan and print its CPU seconds (and
-    rig seconds) as a JSON line, until stdin closes."""
-    kw = _plan_options(specimen)
-    for setup in SETUPS:
-        run_sop(setup, **kw)                                      # warm-up
-    print("ready", flush=True)
-    for line in sys.stdin:
-        setup = line.strip()
-        c = time.process_time()
-        s = run_sop(setup, **kw)
-        cpu = time.process_time() - c
-        assert s.get("exit_status", "success") == "success", s.get("reason")
-        print(json.dumps({"setup": setup, "cpu_s": round(cpu, 5), "sim_s": s["sim_s"]}),
-              flush=True)
 
 
 def save_poses(path: str) -> None:
@@ -183,12 +165,7 @@ def main(argv=None) -> int:
                     help="record an FC and a BSJ SOP's rig poses for --replay, and stop")
     ap.add_argument("--replay", default=None, metavar="FILE.npz",
                     help="only the specimen kernel on these poses (its CPU), for A/B rounds")
-    ap.add_argument("--serve", action="store_true",
-                    help="a plan worker for bench_run_ab.py --paired (stdin: setup names)")
     args = ap.parse_args(argv)
-    if args.serve:
-        serve(args.specimen)
-        return 0
     if args.save_poses:
         save_poses(args.save_poses)
         return 0

@@ -60,7 +60,7 @@ _MAX_STEP = 1e-3     # a Newton step is limited to 1 mrad: the friction law is p
 _STILL = 1e-13       # a Newton step below this (rad) moves nothing the foam can resolve
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, inline="always")
 def _cage_pose(pose, phi0, phi1, L, cp):
     thx = pose[3] + phi0
     thy = pose[4] + phi1
@@ -72,10 +72,11 @@ def _cage_pose(pose, phi0, phi1, L, cp):
     cp[5] = pose[5]
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, inline="always")
 def _joint_torque(fpar, state, phi0, phi1, fmag):
     """Regularised Coulomb torque on the cage (N.m) and its closed-form Jacobian:
-    (tx, ty, j00, j01, j10, j11, slipped x, slipped y)."""
+    (tx, ty, j00, j01, j10, j11, slipped x, slipped y). Inlined: where a caller drops
+    the slip or the Jacobian, their divisions go too."""
     cap = fpar[P_J_MU] * fmag * fpar[P_J_RADIUS]
     k = cap / fpar[P_J_STICK]
     tx = -k * (phi0 - state[S_J_SLIP])
@@ -171,6 +172,8 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     status = STATUS_OK
     gz = 0.0
     aim0, aim1 = 0.0, 0.0    # Newton correction left at the accepted trial (rad)
+    converged = False
+    tx, ty, sx, sy = 0.0, 0.0, 0.0, 0.0
     for it in range(_MAXIT):
         status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
         if status == STATUS_FAILED:
@@ -184,7 +187,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
             committed = p0 == last0 and p1 == last1
             p0, p1 = last0, last1
             break
-        tx, ty, j00, j01, j10, j11, _, _ = _joint_torque(fpar, state, p0, p1, fmag)
+        tx, ty, j00, j01, j10, j11, sx, sy = _joint_torque(fpar, state, p0, p1, fmag)
         r0 = gx + tx
         r1 = gy + ty
         res = max(abs(r0), abs(r1))
@@ -194,6 +197,7 @@ def respond_bsj(kind, fpar, state, pose, wrench):
         if res <= max(_TOL_NM, _TOL_REL * fmag * L):
             ok = True
             committed = True
+            converged = True        # tx, ty, sx, sy are this trial's: the tick's torque
             if state[S_J_JOK] > 0.5:
                 # the predictor aims at the root, not at this tick's tolerance-wide
                 # miss: a miss extrapolated tick after tick would drift the tilt
@@ -283,7 +287,8 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     if not committed:
         _put_back(state, so, sc, bak)
         status, gx, gy, fmag, gz = _foam_moment(kind, fpar, state, pose, p0, p1, True, wf, cp)
-    tx, ty, _, _, _, _, sx, sy = _joint_torque(fpar, state, p0, p1, fmag)
+    if not converged:
+        tx, ty, _, _, _, _, sx, sy = _joint_torque(fpar, state, p0, p1, fmag)
     state[S_J_SLIP] = sx
     state[S_J_SLIP + 1] = sy
     state[S_J_STEP] = p0 - aim0 - last0
