@@ -22,7 +22,12 @@ tick (every array variable an inlined helper binds and every view took two atomi
 operations), and no allocation, so the host passes the scratch (`wi`, `work`) and a
 specimen kernel called from here must allocate nothing (it fails to compile if it
 does: the BSJ joint solve keeps its trials in its state's scratch, solver/codes.py
-P_SCRATCH).
+P_SCRATCH). It, the macro-element and the BSJ joint solve use numba's
+error_model="numpy" (no zero-divisor checks): the loop's own divisors are positive by
+validation (the tick, the encoder resolution, a PID's filter time plus the tick, the
+gap between the waveform knots the tick falls between), and a zero divisor in those
+kernels gives inf or NaN, which their guards report (STATUS_FAILED: the element's
+non-finite check, the joint's residual limit) instead of raising.
 """
 from __future__ import annotations
 

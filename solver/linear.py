@@ -14,7 +14,7 @@ from solver.codes import FOAM_LINEAR, L_K, L_POSE0, STATUS_OK
 from solver.errors import SpecimenError
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False)
 def foam_linear(par, po, state, so, cp, commit, w):
     """w = -K (cp - pose0) with K at par[po + L_K] (row-major), pose0 at par[po + L_POSE0]."""
     for i in range(6):

@@ -62,7 +62,7 @@ ENVELOPE_STRAIN = 1.2     # true strain the envelope table spans (beyond: last s
 ENVELOPE_STEPS = 240
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False)
 def envelope_stress(par, oe, m, deps, n, eps):
     """Confined loading-envelope stress (Pa) of material m at true strain eps >= 0;
     the tables start at par[oe], n samples per material."""
@@ -75,7 +75,7 @@ def envelope_stress(par, oe, m, deps, n, eps):
     return par[k] + f * (par[k + 1] - par[k])
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False)
 def column_stress(eps, eps_u, M, par, oe, m, deps, n):
     """(stress Pa compression positive, new unloaded strain) of one column at strain eps."""
     trial = M * (eps - eps_u)
@@ -87,7 +87,7 @@ def column_stress(eps, eps_u, M, par, oe, m, deps, n):
     return trial, eps_u
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False)
 def _capped(trial, cap):
     if trial > cap:
         return cap
@@ -96,7 +96,7 @@ def _capped(trial, cap):
     return trial
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False)
 def foam_winkler(par, po, state, so, cp, commit, w):
     """Wrench (N, N.m) of the foam on the cage at its bottom-face centre, for cage pose cp.
 
