@@ -142,6 +142,20 @@ def run(tip: str, resolution: int, depth_mm: float, trace_ms=None, opts=None) ->
     return out
 
 
+def numerics_overrides(items, ap, flag: str) -> dict:
+    """KEY=VALUE solver numerics overrides (solver/sph/defaults.toml) as a dict, each
+    checked by Numerics; a bad one is `ap.error` naming `flag` and the item."""
+    opts = {}
+    for o in items:
+        key, _, val = o.partition("=")
+        try:
+            opts[key] = float(val)
+            Numerics.from_defaults(**opts)
+        except (ValueError, TypeError) as err:
+            ap.error(f"{flag}: {o!r}: {err}")
+    return opts
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cases", nargs="+", help="TIP:RESOLUTION, e.g. sharp:12 flat:8")
@@ -152,14 +166,7 @@ def main(argv=None) -> int:
     ap.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                     help="a solver numerics override (solver/sph/defaults.toml), e.g. cfl=0.15")
     a = ap.parse_args(argv)
-    opts = {}
-    for o in a.opt:
-        key, _, val = o.partition("=")
-        try:
-            opts[key] = float(val)
-            Numerics.from_defaults(**opts)
-        except (ValueError, TypeError) as err:
-            ap.error(f"--opt: {o!r}: {err}")
+    opts = numerics_overrides(a.opt, ap, "--opt")
     trace = None
     if a.trace_ms is not None:
         try:

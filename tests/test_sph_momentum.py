@@ -37,12 +37,15 @@ def _reference_accelerations(p, srho2, rstress, has_r, csound, alpha, beta, n_ex
     q = np.sqrt(rr) / hij
     inside = (q < 2.0) & ~np.eye(p.n, dtype=bool)
     t = np.clip(1.0 - 0.5 * q, 0.0, None)
-    F = np.where(inside, -5.0 * sig / hij ** 5 * t ** 3, 0.0)
+    # |dW/dr| held at its peak inside the inflection point q = 1/2 (kernel.py)
+    slope = np.where(q < 0.5, 0.5 * 0.75 ** 3 / np.maximum(q, 1e-9), t ** 3)
+    F = np.where(inside, -5.0 * sig / hij ** 5 * slope, 0.0)
     vr = np.minimum(0.0, ((p.v[:, None, :] - p.v[None, :, :]) * r).sum(axis=2))
     mu = hij * vr / (rr + 0.01 * hij ** 2)
     pi = ((-alpha * 0.5 * (csound[:, None] + csound[None, :]) * mu + beta * mu ** 2)
           / (0.5 * (p.rho[:, None] + p.rho[None, :])))
-    qd = 0.5 * (p.dx0[:, None] + p.dx0[None, :]) / hij
+    dp = p.dx0 * p.h / p.h0                        # the current spacing
+    qd = 0.5 * (dp[:, None] + dp[None, :]) / hij
     wq = t ** 4 * (2.0 * q + 1.0)
     wd = (1.0 - 0.5 * qd) ** 4 * (2.0 * qd + 1.0)
     f = np.where(has_r[:, None] | has_r[None, :], (wq / wd) ** n_exp, 0.0)
@@ -65,7 +68,7 @@ def test_half_list_pass_equals_the_pair_sum_and_conserves_momentum():
     stress, viscosity and artificial stress, to round-off (1e-12 of the largest),
     and sum m a vanishes. A random stress puts about a quarter of the particles in
     tension, a random velocity field turns the viscosity on."""
-    from solver.sph.forces import accelerations
+    from solver.sph.forces import accelerations, spacing
 
     mat = LinearElastic(name="elastic", youngs_modulus_pa=50e6, poisson_ratio=0.3,
                         density_kg_m3=1000.0)
@@ -80,7 +83,8 @@ def test_half_list_pass_equals_the_pair_sum_and_conserves_momentum():
     sim.update_stress(0.0)
     assert 0.1 * p.n < np.count_nonzero(sim.has_r) < 0.9 * p.n
     acc = np.zeros((p.n, 3))
-    accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, sim.srho2, sim.rstress, sim.has_r,
+    accelerations(p.x, p.v, p.mass, p.rho, p.h, spacing(p.dx0, p.h, p.h0), sim.srho2,
+                  sim.rstress, sim.has_r,
                   sim.csound, sim.nl, num.alpha, num.beta, num.artificial_stress_exponent, acc)
     ref = _reference_accelerations(p, sim.srho2, sim.rstress, sim.has_r, sim.csound, num.alpha,
                                    num.beta, num.artificial_stress_exponent)

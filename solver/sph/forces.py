@@ -19,7 +19,15 @@ Momentum (symmetric, so it conserves linear momentum pair by pair):
 with Monaghan viscosity Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij,
 mu_ij = h_ij (v_ij . r) / (r^2 + 0.01 h_ij^2) when approaching, and the
 Gray-Monaghan-Swift artificial stress R (already divided by rho^2) with
-f_ij = W(r_ij) / W(dp_ij), dp the initial spacing. The momentum sum is not
+f_ij = W(r_ij) / W(dp_ij), dp the particles' current mean spacing
+dx0 (rho0 / rho)^(1/3) = dx0 h / h0 (`accelerations`' dp), so that f = 1 at the
+spacing of the neighbours whatever the density, as in Gray, Monaghan & Swift (2001),
+whose h and spacing were fixed. The initial spacing (as before session 8) with h
+following the density put a crushed particle's (rho = 2.2 rho0) neighbours at
+f^4 = 14 and a close pair at f^4 ~ 660; a tensile neighbour's R then blew a crushed
+cluster apart (benchmarks/indent_close_pair.py). grad W in the momentum sum is the
+kernel's, held at its peak inside the inflection point (kernel.dw_dr_over_r_momentum:
+against the compressive pairing of a crushed foam). The momentum sum is not
 corrected: a corrected (pair-averaged B) form under-stresses the particle layer
 next to a truncation, and a crushing foam then localises away from it.
 
@@ -39,7 +47,7 @@ import math
 
 from numba import njit, prange
 
-from .kernel import dw_dr_over_r_inv, w
+from .kernel import dw_dr_over_r_inv, dw_dr_over_r_momentum, w
 
 #: Fast-math flags without 'nnan'/'ninf': vectorises, keeps NaN checks meaningful.
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -135,7 +143,7 @@ def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alph
     rr = r0 * r0 + r1 * r1 + r2 * r2
     inv_h = 2.0 / (h[i] + hs[j])
     q = math.sqrt(rr) * inv_h
-    fw = dw_dr_over_r_inv(q, inv_h)
+    fw = dw_dr_over_r_momentum(q, inv_h)
     vr = min(0.0, (v[i, 0] - vs[j, 0]) * r0 + (v[i, 1] - vs[j, 1]) * r1
              + (v[i, 2] - vs[j, 2]) * r2)
     # Monaghan viscosity, branch-free: zero unless approaching (vr < 0)
@@ -175,16 +183,16 @@ def _form_weights(volume, mi, mj):
 
 
 @njit(cache=True, inline="always")
-def _pair_art(i, j, x, h, dx0, rstress, n_exp):
+def _pair_art(i, j, x, h, dp, rstress, n_exp):
     """f_ij^n (R_i + R_j) . grad_i W_ij of the pair (i, j) (m/s^2 per kg of source
     mass): times m_j the artificial-stress acceleration of i, times -m_i that of j.
-    Both particles from the same arrays."""
+    dp: the particles' current spacing (m). Both particles from the same arrays."""
     r0 = x[i, 0] - x[j, 0]
     r1 = x[i, 1] - x[j, 1]
     r2 = x[i, 2] - x[j, 2]
     inv_h = 2.0 / (h[i] + h[j])
     q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
-    qd = 0.5 * (dx0[i] + dx0[j]) * inv_h
+    qd = 0.5 * (dp[i] + dp[j]) * inv_h
     # f = W(q) / W(qd): the kernel's normalisation cancels
     t = max(0.0, 1.0 - 0.5 * q)
     td = 1.0 - 0.5 * qd
@@ -196,7 +204,7 @@ def _pair_art(i, j, x, h, dx0, rstress, n_exp):
     f = f1
     for _ in range(n_exp - 1):
         f *= f1
-    fw = f * dw_dr_over_r_inv(q, inv_h)
+    fw = f * dw_dr_over_r_momentum(q, inv_h)
     t0 = rstress[i, 0] + rstress[j, 0]
     t1 = rstress[i, 1] + rstress[j, 1]
     t2 = rstress[i, 2] + rstress[j, 2]
@@ -376,7 +384,7 @@ def gradient_pairs(x, v, h, vols, nl, out):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, start, index,
+def _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, start, index,
                         chunk_lo, chunk_top, off, alpha, beta, art, n_exp, volume, ov, acc):
     nch = chunk_lo.shape[0] - 1
     for c in prange(nch):
@@ -401,7 +409,7 @@ def _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, 
                 g0, g1, g2 = _pair_term(i, x, v, h, rho, srho2, csound, j, x, v, h, rho, srho2,
                                         csound, alpha, beta, wi, wj)
                 if art and (ri or has_r[j]):
-                    d0, d1, d2 = _pair_art(i, j, x, h, dx0, rstress, n_exp)
+                    d0, d1, d2 = _pair_art(i, j, x, h, dp, rstress, n_exp)
                     g0 += d0
                     g1 += d1
                     g2 += d2
@@ -422,16 +430,24 @@ def _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, 
             acc[i, 2] += a2
 
 
-def accelerations(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, nl, alpha, beta,
+def spacing(dx0, h, h0):
+    """The particles' current spacing (m): the initial one dx0 scaled as h, which
+    follows the density (h = h0 (rho0 / rho)^(1/3)); `accelerations`' dp."""
+    return dx0 * (h / h0)
+
+
+def accelerations(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, nl, alpha, beta,
                   n_exp, acc, volume=False):
     """Write the SPH acceleration (n, 3, m/s^2) from stress, viscosity and (where a
     particle of the pair carries one, has_r) the artificial stress, over the real
     neighbours of the half list `nl`, each pair once and to both sides, so linear
-    momentum is kept pair by pair. srho2, rstress (n, 6): sigma / rho^2 and R / rho^2
-    (Voigt); csound (n,) m/s; n_exp: the artificial-stress exponent; volume: the
+    momentum is kept pair by pair. dp (n,): the particles' current spacing (m),
+    dx0 h / h0 (`spacing`), the artificial stress's f = 1 distance; srho2, rstress
+    (n, 6): sigma / rho^2 and R / rho^2 (Voigt); csound (n,) m/s; n_exp: the
+    artificial-stress exponent; volume: the
     multi-phase form between particles of unequal mass (`_form_weights`)."""
     art = bool(has_r.any())
-    _accelerations_half(x, v, mass, rho, h, dx0, srho2, rstress, has_r, csound, nl.start,
+    _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, nl.start,
                         nl.index, nl.chunk_lo, nl.chunk_top, nl.overflow_off, alpha, beta, art,
                         n_exp, bool(volume), nl.overflow, acc)
     _merge_overflow(nl.chunk_lo, nl.chunk_top, nl.overflow_off, nl.overflow, acc, 3)

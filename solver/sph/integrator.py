@@ -28,7 +28,7 @@ from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
 from .forces import (NVG, accelerations, finish_gradient, ghost_accelerations, gradient_pairs,
-                     gradient_sums)
+                     gradient_sums, spacing)
 from .ghosts import Ghosts, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
@@ -242,9 +242,9 @@ class Simulation:
 
     def _forces(self, dt: float) -> None:
         p, num = self.p, self.num
-        accelerations(p.x, p.v, p.mass, p.rho, p.h, p.dx0, self.srho2, self.rstress, self.has_r,
-                      self.csound, self.nl, num.alpha, num.beta, num.artificial_stress_exponent,
-                      self.acc, num.volume_form)
+        accelerations(p.x, p.v, p.mass, p.rho, p.h, spacing(p.dx0, p.h, p.h0), self.srho2,
+                      self.rstress, self.has_r, self.csound, self.nl, num.alpha, num.beta,
+                      num.artificial_stress_exponent, self.acc, num.volume_form)
         power = 0.0
         if self.walls:
             g = self.ghosts
