@@ -1,10 +1,11 @@
 """Close particle pairs in an indentation's first increment, and what blows them apart.
 
     PYTHONPATH=. python benchmarks/indent_close_pair.py TIP:RESOLUTION [--depth 1.99]
-        [--opt KEY=VALUE ...] [--fork-us T0:T1 --variant NAME[:KEY=VALUE,...] ...]
-        [--tag NAME]
+        [--marrow-fraction F --seed S] [--opt KEY=VALUE ...]
+        [--fork-us T0:T1 --variant NAME[:KEY=VALUE,...] ...] [--tag NAME]
 
-Runs `drivers.indent` (default pacing, all-bone SB-CF-187) to `--depth` mm and records
+Runs `drivers.indent` (default pacing, SB-CF-187, all bone unless --marrow-fraction)
+to `--depth` mm and records
 at every sample the closest pair (its distance over the initial spacing dx0 and over
 h_ij, its particles' ids and densities), how many particles have a neighbour closer
 than dx0 / 2 and than 0.3 dx0, and how many pairs sit inside the kernel's inflection
@@ -36,6 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from solver.sph import drivers
+from solver.sph.errors import SimulationError
 from solver.sph.kernel import w as kernel_w
 from solver.sph.numerics import Numerics
 
@@ -154,8 +156,12 @@ def main(argv=None) -> int:
                     help="a numerics override for the whole run (solver/sph/defaults.toml)")
     ap.add_argument("--fork-us", default=None, metavar="T0:T1")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME[:KEY=VALUE,...]")
+    ap.add_argument("--marrow-fraction", type=float, default=0.0, help="in [0, 1)")
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tag", default="")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.marrow_fraction < 1.0:
+        ap.error(f"--marrow-fraction: {a.marrow_fraction} (allowed: [0, 1))")
     tip, _, n = a.case.partition(":")
     if tip not in drivers.TIPS or not n.isdigit():
         ap.error(f"case {a.case!r}: TIP:RESOLUTION with TIP in {drivers.TIPS}")
@@ -175,20 +181,30 @@ def main(argv=None) -> int:
         name, _, ov = v.partition(":")
         variants[name] = numerics_overrides(list(filter(None, ov.split(","))), ap, "--variant")
     rec = Recorder(a.depth * 1e-3, fork, variants)
+    stopped = None
     t0 = time.perf_counter()
     try:
-        drivers.indent(tip, resolution=int(n), max_depth=2e-3, on_sample=rec,
-                       snapshot_depths=[], numerics=Numerics.from_defaults(**opts) if opts else None)
+        drivers.indent(tip, resolution=int(n), marrow_fraction=a.marrow_fraction, seed=a.seed,
+                       max_depth=2e-3, on_sample=rec,
+                       snapshot_depths=[],
+                       numerics=drivers.indentation_numerics(a.marrow_fraction).with_(**opts)
+                       if opts else None)
     except Stop:
         pass
+    except SimulationError as err:      # the run's stop is the result: kept with its samples
+        stopped = str(err)
     out = {"command": "benchmarks/indent_close_pair.py " + " ".join(
                argv if argv is not None else sys.argv[1:]),
-           "tip": tip, "resolution": int(n), "numerics_overrides": opts,
+           "tip": tip, "resolution": int(n), "marrow_fraction": a.marrow_fraction,
+           "seed": a.seed, "numerics_overrides": opts,
            "wall_s": time.perf_counter() - t0, "load_1min": os.getloadavg()[0],
            "max_kinetic_over_work_past_0.2mm": max(
                (r["kinetic_j"] / r["indenter_work_j"] for r in rec.rows
                 if r["depth_mm"] >= 0.2 and r["indenter_work_j"] > 0), default=None),
-           "samples": rec.rows}
+           "max_kinetic_over_work_at_cut": (max(r["kinetic_j"] for r in rec.rows)
+                                            / rec.rows[-1]["indenter_work_j"])
+           if rec.rows and rec.rows[-1]["indenter_work_j"] > 0 else None,
+           "stopped": stopped, "samples": rec.rows}
     if rec.forked is not None:
         out["fork"] = rec.forked
     path = OUT / f"indent_close_pair{'_' + a.tag if a.tag else ''}.json"
