@@ -20,6 +20,10 @@ copy of that state to T1 with its numerics overrides (e.g. `cfl015:cfl=0.15`,
 kinetic energy and closest pair: whether a smaller time step, or no artificial stress,
 stops a burst that starts from the same state.
 
+A run the solver stops (SimulationError) is kept with its samples and the diagnosis
+(`stopped`); `max_kinetic_over_work_at_cut` is the largest kinetic energy over the
+indenter's work at the last sample, the quasi-static test's ratio for a cut increment.
+
 Writes benchmarks/results/indent_close_pair[_<tag>].json (units in every key). The
 machine is shared: wall times are as measured, with the load average.
 """
