@@ -155,7 +155,11 @@ def respond_bsj(kind, fpar, state, pose, wrench):
     wf = state[sc + SC_WF:sc + SC_WF + 6]
     cp = state[sc + SC_CP:sc + SC_CP + 6]
     bak = sc + SC_COPY                  # the live state's copy: state[bak + k] = state[k]
-    for k in range(sc):
+    # only what a trial's commit writes and _put_back restores: the cage pose and the
+    # foam block (the header's joint entries between them are this solve's own)
+    for k in range(S_CAGE, S_CAGE + 6):
+        state[bak + k] = state[k]
+    for k in range(so, sc):
         state[bak + k] = state[k]
     L = fpar[P_J_HEIGHT]
     last0 = state[S_J_PHI]

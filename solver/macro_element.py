@@ -58,6 +58,11 @@ from solver.macro_layout import (B_K, B_K1, B_KP, B_Q0, B_Q1, FOAM0, NFOAM, NPAT
 _SX = np.array(PATCH_SX)
 _SY = np.array(PATCH_SY)
 _FOAM = np.array(PATCH_FOAM, dtype=np.int64)
+# _wrench's per-patch lever factors are a sign times one quotient: exact only for +/-1
+if not (np.all(np.abs(_SX) == 1.0) and np.all(np.abs(_SY) == 1.0)
+        and set(PATCH_FOAM) <= {0, 1}):
+    raise ValueError("solver/macro_layout.py: PATCH_SX, PATCH_SY must be +/-1 and "
+                     f"PATCH_FOAM 0 or 1 (got {PATCH_SX}, {PATCH_SY}, {PATCH_FOAM})")
 #: Relative yield residual below which a patch counts as on its surface.
 _TOL = 1e-10
 _PASSES = 2 * NPATCH
@@ -228,14 +233,20 @@ def _wrench(mpar, po, state, so, cp, commit, w):
     dd = mpar[po + P_DEPTH]
     kh = mpar[po + P_KH]
     g = kc + kh * dd * dd
-    # four patches at (+/-e, +/-e_y): sum x^2 = 4 e^2, sum y^2 = 4 e_y^2
+    # four patches at (+/-e, +/-e_y): sum x^2 = 4 e^2, sum y^2 = 4 e_y^2. The signs are
+    # +/-1 (checked on import), so x / (4 e^2) = sign * ((side e) / (4 e^2)) to the bit:
+    # two divisions a call, not eight, and each foam's stiffness once, not per patch
+    cy1 = (side * e) / (4.0 * e * e)
+    cx1 = ey / (4.0 * ey * ey)
+    k0 = 0.25 * elastic_stiffness(mpar, 0, po)
+    k1 = 0.25 * elastic_stiffness(mpar, 1, po)
     for j in range(n):
         x = _SX[j] * side * e
         y = _SY[j] * ey
         state[so + W_D + j] = wc + x * sy - y * sx
-        state[so + W_K + j] = 0.25 * elastic_stiffness(mpar, _FOAM[j], po)
-        state[so + W_CY + j] = x / (4.0 * e * e)
-        state[so + W_CX + j] = -y / (4.0 * ey * ey)
+        state[so + W_K + j] = k0 if _FOAM[j] == 0 else k1
+        state[so + W_CY + j] = _SX[j] * cy1
+        state[so + W_CX + j] = -(_SY[j] * cx1)
         state[so + W_KAP + j] = state[so + S_KAPPA + j]
         state[so + W_DK + j] = 0.0
     slx = state[so + S_SLIP]

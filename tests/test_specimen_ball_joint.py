@@ -84,3 +84,30 @@ def test_an_unbalanceable_tick_fails_with_a_diagnosis_and_keeps_the_last_state()
     block = sp.foam_block()
     assert np.array_equal(block, before[NS_HEAD:NS_HEAD + block.size])
     assert np.array_equal(sp.arrays[S_CAGE:S_CAGE + 6], before[S_CAGE:S_CAGE + 6])
+
+
+@pytest.mark.parametrize("name", ["winkler", "macro"])
+def test_the_trial_copy_holds_only_what_is_put_back(name):
+    """The joint solve copies only the cage pose and the foam block before its trials
+    (what a trial's commit writes and is put back from): the copy's other entries
+    filled with NaN change nothing, to the bit, along a load path on which trials
+    were rejected and put back (the foam Jacobian was measured, S_J_JOK = 1)."""
+    from solver.codes import NS_HEAD, P_SCRATCH, S_J_JOK, SC_COPY
+    from solver.factory import make
+    runs = []
+    for poison in (False, True):
+        sp = make(name, "CF-Issa", FixtureCoupling("bsj", joint_height_m=0.010,
+                                                   joint_friction=0.08))
+        bak = int(sp.par[P_SCRATCH]) + SC_COPY
+        if poison:
+            sp.arrays[bak + 6:bak + NS_HEAD] = np.nan
+        p = np.zeros(6)
+        out = []
+        for z in np.linspace(0.0, -1.5e-3, 120)[1:]:
+            p[2] = z
+            p[0] = 0.2 * z
+            out.append(sp.respond(p).tobytes())
+        live = sp.arrays[:int(sp.par[P_SCRATCH])]
+        assert np.all(np.isfinite(live)) and sp.arrays[S_J_JOK] == 1.0
+        runs.append((out, live.tobytes()))
+    assert runs[0] == runs[1]

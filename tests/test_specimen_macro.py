@@ -341,3 +341,33 @@ def test_a_non_finite_response_is_refused_and_commits_nothing():
                 [0.0, 0.0, -1e300, 0.0, 1e300, 0.0]):
         assert macro_wrench(mpar, st, np.array(bad), True, w) == 2
         assert st[:L.W_D].tobytes() == committed.tobytes()
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_patch_levers_and_stiffnesses_are_the_per_patch_quotients_to_the_bit(side):
+    """_wrench writes each patch's lever factors as a sign times one quotient per axis
+    and each foam's quarter stiffness once (exact for signs +/-1): to the bit the
+    per-patch forms x_j / (4 e^2), -y_j / (4 e_y^2), K(m_j) / 4, for levers and
+    stiffnesses of every magnitude (random, so round-off of each form is exercised)."""
+    rng = np.random.default_rng(9)
+    w = np.zeros(6)
+    cp = np.array([0.0, 0.0, -1e-4, 0.0, 0.0, 0.0])
+    for _ in range(200):
+        v = dict(VALUES, lever_m=rng.uniform(1e-4, 2e-2), lever_y_m=rng.uniform(1e-4, 2e-2),
+                 weak_stiffness_n_per_m=rng.uniform(1e5, 1e8),
+                 strong_stiffness_n_per_m=rng.uniform(1e5, 1e8), mix=rng.uniform(0.0, 0.5))
+        mpar = pack(v)
+        mpar[L.P_SIDE] = side
+        st = initial_state()
+        assert macro_wrench(mpar, st, cp, False, w) == 0
+        e, ey = mpar[L.P_LEVER], mpar[L.P_LEVER_Y]
+        for j in range(L.NPATCH):
+            x = L.PATCH_SX[j] * side * e
+            y = L.PATCH_SY[j] * ey
+            m = L.PATCH_FOAM[j]
+            chi = mpar[L.P_MIX]
+            k = ((1.0 - chi) * mpar[L.FOAM0 + m * L.NFOAM + L.B_K]
+                 + chi * mpar[L.FOAM0 + (1 - m) * L.NFOAM + L.B_K])
+            assert st[L.W_CY + j] == x / (4.0 * e * e)
+            assert st[L.W_CX + j] == -y / (4.0 * ey * ey)
+            assert st[L.W_K + j] == 0.25 * k
