@@ -348,8 +348,11 @@ class CanNode:
             self._event("abort", action="abort", detail=EXIT_NAMES[res.exit_code],
                         axis=AXES[res.detail] if 0 <= res.detail < 6 else None)
 
-    def paced_step(self, name, waveforms, settle=None, settle_max_s=0.0, on_chunk=None):
-        """RigCommands.start_step for the plan runner, run in paced chunks."""
+    def paced_step(self, name, waveforms, settle=None, settle_max_s=0.0, on_chunk=None,
+                   keep_raw=True):
+        """RigCommands.start_step for the plan runner, run in paced chunks. Each chunk's
+        rows go to `on_chunk` whole; with `keep_raw` False the result's raw is the last
+        row only, as RigCommands.start_step's."""
         step = self.speedup * self.tick_s
         wf_end = max([w.duration_s for w in waveforms.values()] + [0.0])
         raws, recs = [], []
@@ -374,7 +377,7 @@ class CanNode:
             tau += n * step
             one(res, t)
             if code not in (EXIT_DONE, EXIT_TIMEOUT):
-                return self._result(name, raws, recs, code, detail, ticks, t_start)
+                return self._result(name, raws, recs, code, detail, ticks, t_start, keep_raw)
         code = EXIT_DONE
         if settle is not None and not self._step_stop:
             need = max(1, int(math.ceil(float(settle[2]) / self.chunk_s - 1e-9)))
@@ -395,13 +398,16 @@ class CanNode:
                 elif code == EXIT_TIMEOUT:
                     ok_run = 0
                 else:
-                    return self._result(name, raws, recs, code, detail, ticks, t_start)
+                    return self._result(name, raws, recs, code, detail, ticks, t_start, keep_raw)
         if self._step_stop:
             code, detail = EXIT_STOP_REQUEST, -1
-        return self._result(name, raws, recs, code, detail, ticks, t_start)
+        return self._result(name, raws, recs, code, detail, ticks, t_start, keep_raw)
 
     @staticmethod
-    def _result(name, raws, recs, code, detail, ticks, t_start) -> SegmentResult:
+    def _result(name, raws, recs, code, detail, ticks, t_start, keep_raw=True) -> SegmentResult:
+        if not keep_raw:
+            rows = [r for r in raws if len(r)]
+            raws = [rows[-1][-1:]] if rows else []
         raw = np.vstack(raws) if raws else np.zeros((0, NREC))
         rec = np.vstack(recs) if recs else np.zeros((0, NREC))
         return SegmentResult(name, raw, rec, int(code), int(detail), ticks,
@@ -681,5 +687,6 @@ class PacedRig:
     def __getattr__(self, name):
         return getattr(self._rig, name)
 
-    def start_step(self, name, waveforms, settle=None, settle_max_s=0.0, on_chunk=None):
-        return self._node.paced_step(name, waveforms, settle, settle_max_s, on_chunk)
+    def start_step(self, name, waveforms, settle=None, settle_max_s=0.0, on_chunk=None,
+                   keep_raw=True):
+        return self._node.paced_step(name, waveforms, settle, settle_max_s, on_chunk, keep_raw)
