@@ -69,14 +69,69 @@ def momentum_stop(ws: list[dict], omega: float, share: float) -> int:
     return 0
 
 
+def aitken(ws: list[dict], k: int) -> np.ndarray:
+    """Aitken's limit of the window means k-2, k-1, k (0-based): w_k - d_k^2 / (d_k - d_k-1),
+    per wrench component (a component whose changes do not shrink keeps w_k)."""
+    w = np.array([ws[i]["w"] for i in (k - 2, k - 1, k)])
+    d1, d2 = w[1] - w[0], w[2] - w[1]
+    den = d2 - d1
+    ok = np.abs(den) > 1e-12 * (np.abs(w[2]) + 1.0)
+    return np.where(ok, w[2] - d2 * d2 / np.where(ok, den, 1.0), w[2])
+
+
+def mode_fit(ws: list[dict], k: int, omega: float, decay: float) -> np.ndarray:
+    """The equilibrium wrench from the window means k-2, k-1, k (0-based): each fitted
+    exactly by w_inf + a c(t) + b s(t), c and s the window means of the column mode's
+    ring-down exp(-decay t) cos / sin(omega t) (mass-proportional damping: every mode
+    decays at half the damping rate)."""
+    rows, t = [], 0.0
+    for i in range(k + 1):
+        T = ws[i]["duration_s"]
+        tt = np.linspace(t, t + T, 65)
+        e = np.exp(-decay * tt)
+        rows.append([1.0, float(np.mean(e * np.cos(omega * tt))), float(np.mean(e * np.sin(omega * tt)))])
+        t += T
+    A = np.array(rows[k - 2:k + 1])
+    W = np.array([ws[i]["w"] for i in (k - 2, k - 1, k)])
+    try:
+        return np.linalg.solve(A, W)[0]
+    except np.linalg.LinAlgError:
+        return W[-1]
+
+
+def extrapolated_stop(ws: list[dict], limit, first: int) -> tuple[int, np.ndarray | None]:
+    """1-based window where the default test's tolerance, applied to two successive
+    extrapolated limits `limit(ws, k)` (windows from `first`, 0-based, on), ends the hold,
+    and that limit (0, None: none)."""
+    d = SphOptions()
+    prev = None
+    for k in range(first + 2, len(ws)):
+        w = limit(ws, k)
+        tol = d.settle_tolerance * max(abs(w[2]), d.jump_floor_n)
+        if prev is not None and np.all(np.abs(w[:3] - prev[:3]) <= tol) and \
+                np.all(np.abs(w[3:] - prev[3:]) <= tol * LEVER_M):
+            return k + 1, w
+        prev = w
+    return 0, None
+
+
 def stop_rules(res: dict, shares=(0.03, 0.05)) -> dict:
-    """The default test against it with the momentum condition at `shares`, scored on
-    the trace's holds (the first left out; a stop at the last window, the reference,
-    does not count): holds scored, median stop window, median and max |Fz error| (%)."""
+    """The default test against it with the momentum condition at `shares`, and the
+    default tolerance on two successive extrapolated limits (Aitken's, and the column
+    mode's ring-down fitted to three windows, from the first or the second window),
+    scored on the trace's holds (the first left out; a stop at the last window, the
+    reference, does not count): holds scored, median stop window, median and max
+    |Fz error| (%, of max(|Fz|, 50 N) against the last window)."""
     out = {}
     rules = [("default", default_stop)] + \
         [(f"momentum {s:g}", lambda ws, s=s: momentum_stop(ws, res["column_mode_rad_s"], s))
          for s in shares]
+    omega = res["column_mode_rad_s"]
+    decay = 0.5 * res["hold_damping_per_s"]
+    omega_d = math.sqrt(max(omega * omega - decay * decay, 0.0))
+    extrapolated = [("aitken", lambda ws, k: aitken(ws, k), 0),
+                    ("column-mode fit from window 1", lambda ws, k: mode_fit(ws, k, omega_d, decay), 0),
+                    ("column-mode fit from window 2", lambda ws, k: mode_fit(ws, k, omega_d, decay), 1)]
     for name, rule in rules:
         ks, errs = [], []
         for h in res["holds"][1:]:
@@ -84,6 +139,18 @@ def stop_rules(res: dict, shares=(0.03, 0.05)) -> dict:
             if 0 < k < len(h["windows"]):
                 ks.append(k)
                 errs.append(abs(h["fz_error_pct_by_window"][k - 1]))
+        out[name] = {"holds": len(ks), "stop_window_median": float(np.median(ks)) if ks else None,
+                     "abs_fz_error_pct_median": float(np.median(errs)) if errs else None,
+                     "abs_fz_error_pct_max": float(np.max(errs)) if errs else None}
+    for name, limit, first in extrapolated:
+        ks, errs = [], []
+        for h in res["holds"][1:]:
+            ws = h["windows"]
+            k, w = extrapolated_stop(ws, limit, first)
+            if 0 < k < len(ws):
+                ks.append(k)
+                ref = h["fz_reference_n"]
+                errs.append(100.0 * abs(w[2] - ref) / max(abs(ref), SphOptions().jump_floor_n))
         out[name] = {"holds": len(ks), "stop_window_median": float(np.median(ks)) if ks else None,
                      "abs_fz_error_pct_median": float(np.median(errs)) if errs else None,
                      "abs_fz_error_pct_max": float(np.max(errs)) if errs else None}

@@ -236,6 +236,8 @@ def main(argv=None) -> int:
            "jump_n": [float(abs(r.jump[2])) for r in foam.records],
            "resolve_fz_n": [float(r.wrench[2]) for r in foam.records],
            "resolve_z_mm": [float(r.pose[2] * 1e3) for r in foam.records],
+           "resolve_region_use": [list(r.region_use) for r in foam.records],
+           "resolve_trust_um": [r.trust_m * 1e6 for r in foam.records],
            "curve": {"fz_n": fz[::10].tolist(), "subsidence_mm": sub[::10].tolist(),
                      "rotation_deg": rot[::10].tolist()},
            "lateral": lateral(col) if a.setup == "bsj" else None,   # FC: AP/ML in force control

@@ -79,6 +79,12 @@ def test_resolve_answers_the_sph_wrench_and_a_secant_tangent():
     assert w2[2] > 1.5 * w1[2]
     info = sp.run_info()
     assert info["particles"] == 216 and info["resolves"] == 2 and info["max_ke_ratio"] < 0.05
+    # each record says how far the pose had gone through the region that asked for it:
+    # 60 um past the 50 um initial translation radius, no rotation
+    r0, r1 = foam.records
+    assert r0.trust_m == SphOptions().trust_m and r0.region_use[0] == pytest.approx(1.2)
+    assert r0.region_use[1] == 0.0
+    assert r1.region_use[0] == pytest.approx(6e-5 / r1.trust_m)
 
 
 def test_sph_blow_up_stops_the_run_with_the_solvers_diagnosis(tmp_path):

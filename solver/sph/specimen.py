@@ -307,6 +307,17 @@ def cage_clearance(x, dx0, kind, par, pos, rot) -> float:
     return best
 
 
+def region_use(block: np.ndarray, pose: np.ndarray, predicted: np.ndarray) -> tuple:
+    """(translation / X_TRUST_T, rotation / X_TRUST_R, force change / X_TRUST_F) of the
+    cage `pose` (m, rad) and the proxy's `predicted` wrench (N, N.m) there against the
+    proxy block's region (solver/proxy.py's tests; a zero force region: 0)."""
+    d = pose - block[X_P0:X_P0 + 6]
+    df = float(np.linalg.norm(predicted[:3] - block[X_W0:X_W0 + 3]))
+    tf = float(block[X_TRUST_F])
+    return (float(np.linalg.norm(d[:3]) / block[X_TRUST_T]),
+            float(np.linalg.norm(d[3:]) / block[X_TRUST_R]), df / tf if tf > 0.0 else 0.0)
+
+
 @dataclass
 class ResolveRecord:
     """One re-solve: the cage pose (m, rad), the SPH wrench (N, N.m), the proxy's
@@ -322,6 +333,12 @@ class ResolveRecord:
     wall_s: float
     settle_steps: int = 0
     predictor_scale: float = 0.0         # the last increment's share given to the foam (-)
+    # how far the committed pose had gone through the proxy's region when it asked for
+    # this re-solve: translation / X_TRUST_T, rotation / X_TRUST_R, force change /
+    # X_TRUST_F (the one >= 1 is the test that bounded the region; all < 1: the rig
+    # asked for it, e.g. at a segment's end)
+    region_use: tuple = (0.0, 0.0, 0.0)
+    trust_m: float = 0.0                 # the translation radius X_TRUST_T then (m)
 
 
 @dataclass
@@ -396,6 +413,8 @@ class SphFoam:
         self._settled = None
         self._increment = None
         self._predicted = 0.0
+        self._region_use = (0.0, 0.0, 0.0)
+        self._trust_m = 0.0
         self._x_mean = None               # the last hold window's mean positions, by pid
 
     def _path(self, t: float):
@@ -451,6 +470,8 @@ class SphFoam:
         w_old = block[X_W0:X_W0 + 6].copy()
         K = block[X_K:X_K + 36].reshape(6, 6).copy()
         predicted = w_old - K @ (cage_pose - p_old)
+        self._region_use = region_use(block, cage_pose, predicted)
+        self._trust_m = float(block[X_TRUST_T])
         steps0 = self.sim.steps
         reentry = self._free is not None
         if reentry:
@@ -518,7 +539,8 @@ class SphFoam:
         self.wall_s += wall
         rec = ResolveRecord(pose.copy(), w.copy(), jump, steps, windows, ke, wall,
                             self.sim.steps - self._settle_from if steps else 0,
-                            self._predicted if steps else 0.0)
+                            self._predicted if steps else 0.0, self._region_use,
+                            self._trust_m)
         self._predicted = 0.0
         self.records.append(rec)
         return rec
