@@ -2,6 +2,7 @@
 and 64 per edge: a fit of the study's rows and the 32-per-edge cost run.
 
     .venv/bin/python benchmarks/sph_cost_fit.py [--out benchmarks/results/sph_cost_fit.json]
+        [--pair BASE.json VARIANT.json ...]
 
 Reads the FC and BSJ study rows (benchmarks/results/sph_{fc,bsj}_<N>*.json, SOP to the
 peak hold, `ROWS`), fits power laws in the particles per edge N to their SPH steps,
@@ -14,6 +15,11 @@ the peak's (`WHOLE_OVER_PEAK`, FC 8 and FC 12 measured) x seconds per step: on o
 thread from the 32 run (this shared machine's load as it was), on two from the quiet
 benchmark's 1-to-2-thread ratio (bench_sph_ab_s7_final.json, main's code: 0.182 M and
 0.272 M particle-steps/s at 32^3), at 64 per edge x 8 particles a step.
+With `--pair`: sph_study.py runs of one set-up and resolution, main's options against a
+variant's (e.g. a settle option); the estimates are given again with the whole SOP's
+steps times the variant's step ratio of the pair with the most particles (the ratio
+grows with resolution where the variant acts on the toe's share; each pair's ratio is
+listed).
 """
 from __future__ import annotations
 
@@ -91,7 +97,18 @@ def cost_run(path: Path) -> dict | None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(RES / "sph_cost_fit.json"))
+    ap.add_argument("--pair", nargs=2, action="append", default=[], metavar=("BASE", "VARIANT"),
+                    help="sph_study.py JSON of main's options and of a variant, same run")
     a = ap.parse_args(argv)
+    pairs = []
+    for fb, fv in a.pair:
+        b, v = (json.loads(Path(f).read_text()) for f in (fb, fv))
+        if b["summary"]["particles"] != v["summary"]["particles"]:
+            ap.error(f"--pair {fb} {fv}: different particle counts")
+        pairs.append({"base": fb, "variant": fv, "particles": b["summary"]["particles"],
+                      "steps": [b["summary"]["sph_steps"], v["summary"]["sph_steps"]],
+                      "resolves": [b["summary"]["resolves"], v["summary"]["resolves"]],
+                      "steps_ratio": v["summary"]["sph_steps"] / b["summary"]["sph_steps"]})
     rows = {f"{k[0]} {k[1]}": row(RES / f) for k, f in ROWS.items() if (RES / f).exists()}
     fits = {}
     for setup in ("fc", "bsj"):
@@ -119,13 +136,19 @@ def main(argv=None) -> int:
                                        (("1_thread_as_loaded", s1), ("2_threads_as_loaded", s2),
                                         ("1_thread_quiet", s1q), ("2_threads_quiet", s2q))},
                        "factor_over_10_min_2_threads_quiet": [w * s2q / TEN_MINUTES_S for w in whole]}
-    res = {"rows": rows, "fits": fits, "cost_run_32": c32, "estimate": est,
+        if pairs:
+            r = max(pairs, key=lambda q: q["particles"])["steps_ratio"]
+            est[str(n)]["with_variant"] = {
+                "steps_ratio": r, "steps_whole_sop": [w * r for w in whole],
+                "whole_sop_h_2_threads_quiet": [w * r * s2q / 3600.0 for w in whole],
+                "factor_over_10_min_2_threads_quiet": [w * r * s2q / TEN_MINUTES_S for w in whole]}
+    res = {"rows": rows, "fits": fits, "cost_run_32": c32, "estimate": est, "pairs": pairs,
            "assumptions": {"whole_over_peak": WHOLE_OVER_PEAK, "bench_particle_steps_per_s":
                            {"1_thread": BENCH_1, "2_threads": BENCH_2},
                            "rig_step_over_benchmark": 1.27,
                            "step_cost": "linear in particles (pair passes, ghosts, lists)"}}
     Path(a.out).write_text(json.dumps(res, indent=1))
-    print(json.dumps({"fits": fits, "cost_run_32": c32, "estimate": est}, indent=1))
+    print(json.dumps({"fits": fits, "cost_run_32": c32, "estimate": est, "pairs": pairs}, indent=1))
     return 0
 
 

@@ -4,7 +4,7 @@ what bounded the proxy's region in each band: the map for cutting steps per load
     .venv/bin/python benchmarks/sph_resolve_map.py [RUN.json ...]
 
 Without arguments: the FC and BSJ runs at 8-24 per edge in benchmarks/results/ that
-keep per-re-solve counts. Bands by the re-solve's answered |Fz|: toe (< 100 N),
+keep per-re-solve counts (main's options; at 8 and 12 also settle_max_windows = 3). Bands by the re-solve's answered |Fz|: toe (< 100 N),
 0.1-1, 1-2, 2-3, 3-4 kN, then the snap (the rotation-steepening re-solves: within
 +-0.15 kN of `rotation_steepens_at_n`, a band of its own, taken out of the kN bands)
 and the peak hold (SOP step "peak hold"). Per band: re-solves, SPH steps (move and
@@ -40,7 +40,8 @@ import numpy as np
 from results_csv import write_rows
 
 RESULTS = Path(__file__).parent / "results"
-DEFAULT_RUNS = ("sph_fc_8_s9main", "sph_bsj_8_s9main", "sph_fc_16_s5", "sph_bsj_16_s5",
+DEFAULT_RUNS = ("sph_fc_8_s9main", "sph_fc_8_s9x_cap3", "sph_bsj_8_s9main", "sph_bsj_8_s9x_cap3",
+                "sph_fc_12_s9main", "sph_fc_12_s9x_cap3", "sph_fc_16_s5", "sph_bsj_16_s5",
                 "sph_fc_20_s6", "sph_bsj_20_s7", "sph_fc_24_s8", "sph_bsj_24_s8")
 BANDS_KN = ((0.0, 0.1, "toe <0.1 kN"), (0.1, 1.0, "ramp 0.1-1 kN"), (1.0, 2.0, "ramp 1-2 kN"),
             (2.0, 3.0, "ramp 2-3 kN"), (3.0, 4.0, "ramp 3-4 kN"), (4.0, 1e9, "ramp >4 kN"))

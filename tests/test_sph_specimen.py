@@ -156,6 +156,28 @@ def test_hold_pacing_changes_how_fast_the_sph_settles_not_where(pacing):
     assert forces(**pacing) == pytest.approx(forces(), rel=0.04)
 
 
+def test_a_settle_window_cap_bounds_the_hold_not_the_answer():
+    """settle_max_windows = 3 (the hold's answer taken at the third half-transit window
+    at the latest, benchmarks/results/sph_settle_cap_ab_s9.json): every re-solve holds
+    at most 3 windows, and the axial force after pushes to 60 and 120 um is the default
+    hold's within 4 % (as the pacing options above: the default stops at window 3 in
+    the median, its answer there ~1 % from the long hold's, benchmarks/results/
+    sph_hold_trace_8_s9.json)."""
+    def forces(**kw):
+        sp = make("sph", "CF-Issa", FixtureCoupling("fc"),
+                  sph_options=SphOptions(resolution=6, **kw))
+        f = [sp.respond(np.array([0, 0, -d, 0, 0, 0.0]))[2] for d in (6e-5, 1.2e-4)]
+        return f, [r.windows for r in sp.foam.records]
+    from solver.errors import SpecimenError
+    from solver.sph.specimen import check_options
+    with pytest.raises(SpecimenError) as exc:
+        check_options(SphOptions(resolution=6, settle_max_windows=1))
+    assert "sph.settle_max_windows" in str(exc.value) and ">= 2" in str(exc.value)
+    (f3, w3), (f8, w8) = forces(settle_max_windows=3), forces()
+    assert max(w3) <= 3 < max(w8)            # the cap is reached, and it bounds the hold
+    assert f3 == pytest.approx(f8, rel=0.04)
+
+
 def test_a_cage_clear_of_the_foam_is_answered_without_sph_time():
     """Lift-off and back (FC, 6 per edge): pressed 120 um in, the cage carries load;
     lifted 200 um above the surface the SPH re-solve finds no particle within its

@@ -145,7 +145,16 @@ class SphOptions:
                                          # SOP, 6/edge), the curves within the spread
                                          # of the pacing options (benchmarks/results/
                                          # sph_speed_6.json)
-    settle_max_windows: int = 8
+    settle_max_windows: int = 8          # the hold's answer at this window at the latest.
+                                         # 3 (the default test's median stop): the same
+                                         # hold phase at every re-solve, so the hold's
+                                         # ~1 % error no longer jumps between windows 3-5
+                                         # and the toe's wrench jumps halve (0.62 -> 0.24
+                                         # of the tolerance). FC 8 -10.6 % steps, the same
+                                         # answer; BSJ 8 -23 %, but 3-4 kN subsidence +4 %
+                                         # and 2 kN tilt 0.032 -> 0.020 deg: kept at 8.
+                                         # 2: FC 8's 2 kN tilt -9 %; 4: BSJ 8 +20 % steps
+                                         # (benchmarks/results/sph_settle_cap_ab_s9.json)
     move_window: bool = False            # the mean wrench over the move's last window is
                                          # the first one the hold's windows are compared
                                          # with (a move shorter than a window: none), so
@@ -207,6 +216,11 @@ def check_options(o: SphOptions) -> None:
     if not (isinstance(o.trust_force_floor_n, (int, float)) and math.isfinite(o.trust_force_floor_n)
             and o.trust_force_floor_n >= 0.0):
         raise SpecimenError("sph.trust_force_floor_n", o.trust_force_floor_n, "a finite force >= 0 N")
+    m = o.settle_max_windows
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 2:
+        # the settle test compares two window means: one window would answer the
+        # move's transient, none a zero wrench
+        raise SpecimenError("sph.settle_max_windows", m, "an integer >= 2 (windows)")
     if not (isinstance(o.unload_share, (int, float)) and 0.0 < o.unload_share <= 1.0):
         raise SpecimenError("sph.unload_share", o.unload_share, "(0, 1] of the peak load")
     if not o.trust_min_m <= o.trust_m <= o.trust_max_m:
