@@ -193,3 +193,31 @@ def test_the_momentum_condition_refuses_a_hold_stop_at_the_turning_point():
     assert default_stop(ws) == 3
     assert momentum_stop(ws, omega, 0.03) == 4
     assert momentum_stop(ws, omega, 0.10) == 3
+
+
+def test_the_hold_extrapolations_find_their_own_sequences_limits():
+    """benchmarks/sph_hold_trace.py's extrapolated limits, exact where their model is:
+    Aitken's on a geometric sequence (each change a quarter of the last, the settle
+    test's assumption), and the column-mode fit on window means of a pure ring-down
+    F(t) = 1000 N + 80 N exp(-7 476 t) cos(74 380 t + 0.7), the hold's own decay and
+    frequency at 8 per edge; Aitken's is off on the ring-down (it is no geometric
+    sequence), by more than the settle test's 1 %, at the fourth window."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from sph_hold_trace import aitken, extrapolated_stop, mode_fit
+
+    def win(fz, T=1.05e-5):
+        return {"w": [0.0, 0.0, fz, 0.0, 0.0, 0.0], "duration_s": T}
+    geo = [win(1000.0 - 64.0 * 0.25 ** k) for k in range(5)]
+    assert aitken(geo, 2)[2] == pytest.approx(1000.0, rel=1e-12)
+    decay, omega, T = 7476.0, 74380.0, 1.05e-5
+
+    def ring_mean(k):
+        t = np.linspace(k * T, (k + 1) * T, 2001)
+        return 1000.0 + 80.0 * float(np.mean(np.exp(-decay * t) * np.cos(omega * t + 0.7)))
+    ring = [win(ring_mean(k)) for k in range(8)]
+    assert mode_fit(ring, 3, omega, decay)[2] == pytest.approx(1000.0, abs=0.05)
+    k, w = extrapolated_stop(ring, lambda ws, k: mode_fit(ws, k, omega, decay), 0)
+    assert k == 4 and w[2] == pytest.approx(1000.0, abs=0.05)
+    assert abs(aitken(ring, 3)[2] - 1000.0) > 10.0

@@ -151,8 +151,10 @@ class SphOptions:
                                          # ~1 % error no longer jumps between windows 3-5
                                          # and the toe's wrench jumps halve (0.62 -> 0.24
                                          # of the tolerance). FC 8 -10.6 % steps, the same
-                                         # answer; BSJ 8 -23 %, but 3-4 kN subsidence +4 %
-                                         # and 2 kN tilt 0.032 -> 0.020 deg: kept at 8.
+                                         # answer; FC 12 -24.5 % (the toe's share grows
+                                         # with resolution), but its 3 kN tilt -5.2 %
+                                         # (allowed 5 % + 0.01 deg); BSJ 8 -23 %, but 3-4
+                                         # kN subsidence +4 %: kept at 8.
                                          # 2: FC 8's 2 kN tilt -9 %; 4: BSJ 8 +20 % steps
                                          # (benchmarks/results/sph_settle_cap_ab_s9.json)
     move_window: bool = False            # the mean wrench over the move's last window is
