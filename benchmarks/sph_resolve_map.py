@@ -4,8 +4,8 @@ what bounded the proxy's region in each band: the map for cutting steps per load
     .venv/bin/python benchmarks/sph_resolve_map.py [RUN.json ...]
 
 Without arguments: the FC and BSJ runs at 8-24 per edge in benchmarks/results/ that
-keep per-re-solve counts (main's options; at 8 and 12 also settle_max_windows = 3). Bands by the re-solve's answered |Fz|: toe (< 100 N),
-0.1-1, 1-2, 2-3, 3-4 kN, then the snap (the rotation-steepening re-solves: within
+keep per-re-solve counts (main's options; at 8 and 12 also settle_max_windows = 3).
+Bands by the re-solve's answered |Fz|: toe (< 100 N), 0.1-1, 1-2, 2-3, 3-4 kN, then the snap (the rotation-steepening re-solves: within
 +-0.15 kN of `rotation_steepens_at_n`, a band of its own, taken out of the kN bands)
 and the peak hold (SOP step "peak hold"). Per band: re-solves, SPH steps (move and
 hold), mean settle windows, the median axial move between re-solves (um), the median
@@ -15,12 +15,12 @@ gone through the translation radius, rotation radius and force region when the t
 loop asked for the re-solve, the largest of the three the bound; otherwise inferred
 from the axial pose, force and jump, which is all the older runs kept):
 
-- `force`: the axial force changed by about the force region's size (0.15-0.4 of
-  max(|Fz|, 50 N), sized with the translation region) before the move reached the
-  translation radius;
-- `radius`: the axial move reached the translation radius, replayed from the jumps
-  by the same sizing rule (solver/sph/specimen.py `_size_region`, the axial jump only,
-  so a lower bound of the error the rule saw);
+- `force`: the force changed by the force region's size (0.03-0.4 of max(|Fz|, 50 N),
+  sized with the translation region; inferred: the axial change at least half the
+  replayed region) before the move reached the translation radius;
+- `radius`: the move reached the translation radius (inferred: the axial move at least
+  0.8 of the radius replayed from the jumps by the same sizing rule, solver/sph/
+  specimen.py `_size_region`, with the axial jump only, so an upper bound of the radius);
 - `trust_max`: as `radius` with the radius at trust_max_m;
 - `rotation` (recorded only): the rotation reached the rotation radius;
 - `rig`: recorded, none of the three was reached (the rig asked, e.g. at a segment's
