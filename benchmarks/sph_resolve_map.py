@@ -41,7 +41,8 @@ from results_csv import write_rows
 
 RESULTS = Path(__file__).parent / "results"
 DEFAULT_RUNS = ("sph_fc_8_s9main", "sph_fc_8_s9x_cap3", "sph_bsj_8_s9main", "sph_bsj_8_s9x_cap3",
-                "sph_fc_12_s9main", "sph_fc_12_s9x_cap3", "sph_fc_16_s5", "sph_bsj_16_s5",
+                "sph_fc_12_s9main", "sph_fc_12_s9x_cap3", "sph_bsj_12_s9main",
+                "sph_bsj_12_s9x_cap3", "sph_fc_16_s5", "sph_bsj_16_s5",
                 "sph_fc_20_s6", "sph_bsj_20_s7", "sph_fc_24_s8", "sph_bsj_24_s8")
 BANDS_KN = ((0.0, 0.1, "toe <0.1 kN"), (0.1, 1.0, "ramp 0.1-1 kN"), (1.0, 2.0, "ramp 1-2 kN"),
             (2.0, 3.0, "ramp 2-3 kN"), (3.0, 4.0, "ramp 3-4 kN"), (4.0, 1e9, "ramp >4 kN"))

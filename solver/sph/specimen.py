@@ -155,7 +155,7 @@ class SphOptions:
                                          # with resolution), but its 3 kN tilt -5.2 %
                                          # (allowed 5 % + 0.01 deg; main's own trust_m
                                          # 25 um moves it +7.1 %); BSJ 8 -23 %, but 3-4
-                                         # kN subsidence +4 %: kept at 8.
+                                         # kN subsidence +4 % (BSJ 12 -40 %, -6.7 %): kept at 8.
                                          # 2: FC 8's 2 kN tilt -9 %; 4: BSJ 8 +20 % steps
                                          # (benchmarks/results/sph_settle_cap_ab_s9.json)
     move_window: bool = False            # the mean wrench over the move's last window is
