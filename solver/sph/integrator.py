@@ -336,7 +336,8 @@ class Simulation:
             raise SimulationError(bad_step, fail.particle, fail.quantity, fail.detail, good)
         shift = self._wall_shift()
         max_disp = math.sqrt(float(a[:, A_DISP2].max())) + shift
-        check = (p.x, p.h, self._packed_walls[:2]) if num.defer_rebuild else (None, None, None)
+        # the list may refresh the fast particles' rows in place instead (neighbours.py)
+        check = (p.x, self._packed_walls[:2]) if num.defer_rebuild else (None, None)
         if self.nl.needs_rebuild(float(a[:, A_HMAX].max()), max_disp, *check, shift):
             self._rebuild()
         if self.steps % num.checkpoint_every == 0:
