@@ -1,13 +1,15 @@
 """What neighbour rebuilds cost, and whether the physics moved (issue 14's speed point).
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_sph_rebuild.py \
-        [--case indent|cage|bench] [--resolution N] [--depth-mm 3] [--steps 400] [--tag NAME]
+        [--case indent|cage|bench|cost] [--resolution N] [--depth-mm 3] [--steps 400] [--tag NAME]
 
 - `indent` (default): `vivo-bench indent flat` (solver.sph.drivers.indent, all-bone
   SB-CF-187, the default pacing) at `--resolution` particles per 10 mm (16), stopped
   at the first sample past `--depth-mm`;
 - `cage`: the free cage ramp to 1500 N at 6 per edge, as tests/test_sph_cage.py runs it;
-- `bench`: solver/sph/benchmark.py's punch into a foam cube (16 per edge), `--steps`.
+- `bench`: solver/sph/benchmark.py's punch into a foam cube (16 per edge), `--steps`;
+- `cost`: a warm full rebuild against refreshes of 8 / 100 / 400 movers on the
+  indentation prism (16 per 10 mm): the figures behind neighbours.MAX_MOVER_SHARE.
 
 The solver's rebuild and its decision are instrumented from outside (wrappers, no
 solver change), for this tree's code and for the code before the movers' refresh:
@@ -28,6 +30,7 @@ load before and after (the host is shared: compare trees A/B only, side by side)
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import json
 import math
@@ -42,6 +45,7 @@ import numpy as np
 from solver.sph import integrator, neighbours
 from solver.sph.benchmark import indenter_case
 from solver.sph.drivers import cage_force_ramp, indent
+from solver.sph.geometry import indentation_prism
 
 OUT = Path(__file__).parent / "results"
 #: The movers' check's answers: before the refresh (neighbours._mover_check) and now
@@ -77,6 +81,8 @@ class Instrument:
         self.answers = Counter()
         self.movers = []            # movers per refresh (or per failed check, before)
         self.rebuild_steps = []
+        self.rebuild_each_s = []    # each rebuild's wall time (the first loads the kernels)
+        self.refresh_each_s = []
         self.refreshes = 0
         self.refreshed_rows = 0
         self._saved = []
@@ -94,7 +100,8 @@ class Instrument:
         def rebuild(sim):
             t0 = time.perf_counter()
             orig_rebuild(sim)
-            st.rebuild_s += time.perf_counter() - t0
+            st.rebuild_each_s.append(time.perf_counter() - t0)
+            st.rebuild_s += st.rebuild_each_s[-1]
             st.rebuild_steps.append(sim.steps)
 
         def needs(nl, *a, **k):
@@ -130,7 +137,8 @@ class Instrument:
             def refresh(nl, x, movers):
                 t0 = time.perf_counter()
                 orig_refresh(nl, x, movers)
-                st.refresh_s += time.perf_counter() - t0
+                st.refresh_each_s.append(time.perf_counter() - t0)
+                st.refresh_s += st.refresh_each_s[-1]
                 st.refreshes += 1
                 st.refreshed_rows += int(movers.size)
                 st.movers.append(int(movers.size))
@@ -156,6 +164,9 @@ class Instrument:
             "rebuild_share_of_wall": self.rebuild_s / wall,
             "decide_share_of_wall": self.decide_s / wall,
             "ms_per_rebuild": 1e3 * self.rebuild_s / max(1, sim.rebuilds),
+            # medians leave out the first call's kernel loading (or compiling)
+            "ms_per_rebuild_median_after_first": 1e3 * _median(self.rebuild_each_s[1:]),
+            "ms_per_refresh_median_after_first": 1e3 * _median(self.refresh_each_s[1:]),
             "ms_per_step": 1e3 * wall / max(1, sim.steps),
             "ms_per_step_without_rebuilds_and_decisions":
                 1e3 * (wall - self.rebuild_s - self.decide_s) / max(1, sim.steps),
@@ -167,6 +178,10 @@ class Instrument:
             "state_sha256": fingerprint(sim),
             "rebuild_at_step": self.rebuild_steps,
         }
+
+
+def _median(values) -> float:
+    return float(np.median(values)) if len(values) else 0.0
 
 
 def run_indent(resolution: int, depth_mm: float) -> dict:
@@ -219,16 +234,48 @@ def run_bench(resolution: int, steps: int) -> dict:
             "punch_force_n": float(np.linalg.norm(sim.bodies[0].contact[:3]))}
 
 
+def run_cost(resolution: int, repeats: int = 5) -> dict:
+    """A full rebuild against refreshes of 8, 100 and 400 movers (each moved 0.15 dx in
+    a random direction) on the indentation prism at `resolution` per 10 mm, warm, in
+    one process: the figures behind neighbours.MAX_MOVER_SHARE."""
+    m = indentation_prism(resolution, "SB-CF-187", 0.0, 0, friction=0.15)
+    sim = integrator.Simulation(m.particles, m.table, walls=m.walls, domain=m.domain)
+    rebuild = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim._rebuild()
+        rebuild.append(time.perf_counter() - t0)
+    rng = np.random.default_rng(0)
+    dx = float(sim.p.dx0.min())
+    refresh = {}
+    for k in (8, 100, 400):
+        ts = []
+        for _ in range(repeats):
+            nl = copy.deepcopy(sim.nl)
+            x = nl.x_ref.copy()
+            movers = np.sort(rng.choice(x.shape[0], k, replace=False))
+            d = rng.normal(size=(k, 3))
+            x[movers] += 0.15 * dx * d / np.linalg.norm(d, axis=1)[:, None]
+            t0 = time.perf_counter()
+            nl._refresh(x, movers)
+            ts.append(time.perf_counter() - t0)
+        refresh[str(k)] = ts
+    return {"case": "rebuild against refresh", "resolution": resolution, "particles": sim.p.n,
+            "rebuild_ms_median": 1e3 * _median(rebuild[1:]), "rebuild_s_all": rebuild,
+            "refresh_ms_median": {k: 1e3 * _median(v[1:]) for k, v in refresh.items()},
+            "refresh_s_all": refresh}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--case", choices=("indent", "cage", "bench"), default="indent")
+    ap.add_argument("--case", choices=("indent", "cage", "bench", "cost"), default="indent")
     ap.add_argument("--resolution", type=int, default=None,
                     help="per 10 mm (indent, default 16), per edge (cage 6, bench 16)")
     ap.add_argument("--depth-mm", type=float, default=3.0, help="indent only")
     ap.add_argument("--steps", type=int, default=400, help="bench only")
     ap.add_argument("--tag", default="")
     args = ap.parse_args()
-    res = args.resolution or {"indent": 16, "cage": 6, "bench": 16}[args.case]
+    res = args.resolution or {"indent": 16, "cage": 6, "bench": 16, "cost": 16}[args.case]
     if res < 2:
         ap.error(f"--resolution {res}: must be >= 2")
     if args.case == "indent" and not 0.0 < args.depth_mm <= 10.0:
@@ -243,9 +290,12 @@ def main() -> None:
     elif args.case == "cage":
         out = run_cage(res)
         name = f"bench_sph_rebuild_cage_{res}"
-    else:
+    elif args.case == "bench":
         out = run_bench(res, args.steps)
         name = f"bench_sph_rebuild_bench_{res}_{args.steps}"
+    else:
+        out = run_cost(res)
+        name = f"bench_sph_rebuild_cost_{res}"
     out.update(cpu_s=time.process_time() - cpu0, load_before=before, load_after=_load(),
                numba_threads=numba.get_num_threads(), code=_code())
     path = OUT / (name + (f"_{args.tag}" if args.tag else "") + ".json")
