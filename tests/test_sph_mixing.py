@@ -85,3 +85,53 @@ def test_an_unknown_momentum_form_is_refused_by_name():
     from solver.sph.errors import SPHInputError
     with pytest.raises(SPHInputError, match="momentum_form"):
         Numerics.from_defaults(momentum_form="energy")
+
+
+def _unequal_pair(q, m0, m1, r0, r1, h=1.3e-3, dp=1e-3):
+    """Two particles q h apart on x, at rest, stress-free, masses m0, m1 (kg), each
+    carrying an artificial stress R / rho^2 of xx component r0, r1 (Pa m^6 / kg^2): the
+    volume-form pair pass's accelerations (2, 3) (m/s^2)."""
+    from solver.sph import neighbours
+    from solver.sph.forces import accelerations
+    x = np.array([[0.0, 0.0, 0.0], [q * h, 0.0, 0.0]])
+    _, nl = neighbours.build(x, h, 0.0)
+    rstress = np.zeros((2, 6))
+    rstress[:, 0] = r0, r1
+    acc = np.zeros((2, 3))
+    accelerations(x, np.zeros((2, 3)), np.array([m0, m1]), np.array([312.0, 1000.0]),
+                  np.full(2, h), np.full(2, dp), np.zeros((2, 6)), rstress,
+                  np.ones(2, dtype=np.bool_), np.full(2, 50.0), nl, 1.0, 1.0, 4, acc,
+                  volume=True)
+    return acc
+
+
+@pytest.mark.parametrize("q", [0.3, 0.77, 1.4])
+def test_under_the_volume_form_the_artificial_stress_is_weighted_as_the_stress(q):
+    """The pair force of the volume form is (V_i^2 sigma_i + V_j^2 sigma_j) . grad W; its
+    artificial stress (R / rho^2 stored) must enter the same way,
+    (m_i^2 R_i + m_j^2 R_j) f^4 . grad W, not with the mass form's m_i m_j (R_i + R_j).
+    R is linear in the stress, so the mass-form weights made it a tensile-side
+    stiffness with the mass form's mismatch: in the 28 % bone mix the marrow grew a
+    pair mode at about +6 per ms in kinetic energy wherever it was in tension, the
+    indenter held or not, at half the Courant number alike, and without the
+    artificial stress it decayed (benchmarks/results/indent_marrow_growth_s9_*.json).
+    Closed form for a pair on x: m_0 a_0x = -(m_0^2 R_0 + m_1^2 R_1) f^4 F d, with
+    F = (1/r) dW/dr (held at its peak below q = 1/2), f = W(q) / W(dp / h)."""
+    from solver.sph.kernel import dw_dr_over_r_momentum, w
+    h, dp = 1.3e-3, 1e-3
+    m0, m1 = 312.0 * dp ** 3, 1000.0 * dp ** 3          # bone and marrow particles
+    r0, r1 = -2e-2, -1e-3        # the bone particle in more tension
+    a = _unequal_pair(q, m0, m1, r0, r1, h, dp)
+    f4 = (w(q, 1.0) / w(dp / h, 1.0)) ** 4
+    force = -(m0 ** 2 * r0 + m1 ** 2 * r1) * f4 * dw_dr_over_r_momentum(q, 1.0 / h) * q * h
+    assert m0 * a[0, 0] == pytest.approx(force, rel=1e-12)
+    assert m1 * a[1, 0] == pytest.approx(-force, rel=1e-12)       # momentum, pair by pair
+    assert np.abs(a[:, 1:]).max() == 0.0
+    # the mass form's weights gave another force (here 2.2x the right one) ...
+    old = -m0 * m1 * (r0 + r1) * f4 * dw_dr_over_r_momentum(q, 1.0 / h) * q * h
+    assert abs(old - force) > 0.1 * abs(force)
+    # ... and for equal masses both are the same force, to the bit
+    same = _unequal_pair(q, m1, m1, r0, r1, h, dp)
+    assert m1 * same[0, 0] == pytest.approx(-(m1 * m1 * (r0 + r1)) * f4
+                                            * dw_dr_over_r_momentum(q, 1.0 / h) * q * h,
+                                            rel=1e-12)

@@ -183,10 +183,15 @@ def _form_weights(volume, mi, mj):
 
 
 @njit(cache=True, inline="always")
-def _pair_art(i, j, x, h, dp, rstress, n_exp):
-    """f_ij^n (R_i + R_j) . grad_i W_ij of the pair (i, j) (m/s^2 per kg of source
+def _pair_art(i, j, x, h, dp, rstress, n_exp, wi, wj):
+    """f_ij^n (wi R_i + wj R_j) . grad_i W_ij of the pair (i, j) (m/s^2 per kg of source
     mass): times m_j the artificial-stress acceleration of i, times -m_i that of j.
-    dp: the particles' current spacing (m). Both particles from the same arrays."""
+    dp: the particles' current spacing (m). Both particles from the same arrays.
+    (wi, wj): the stress term's weights (`_form_weights`). R is linear in the stress, so
+    its pair term is a stiffness of eps times the stress term's wherever a particle is in
+    tension; under the volume form with mass-form weights here it was the mass form's
+    mismatch again, and the bone-marrow mix's marrow grew a pair mode from it (about
+    +6 per ms in KE; benchmarks/indent_marrow_growth.py)."""
     r0 = x[i, 0] - x[j, 0]
     r1 = x[i, 1] - x[j, 1]
     r2 = x[i, 2] - x[j, 2]
@@ -205,12 +210,20 @@ def _pair_art(i, j, x, h, dp, rstress, n_exp):
     for _ in range(n_exp - 1):
         f *= f1
     fw = f * dw_dr_over_r_momentum(q, inv_h)
-    t0 = rstress[i, 0] + rstress[j, 0]
-    t1 = rstress[i, 1] + rstress[j, 1]
-    t2 = rstress[i, 2] + rstress[j, 2]
-    t3 = rstress[i, 3] + rstress[j, 3]
-    t4 = rstress[i, 4] + rstress[j, 4]
-    t5 = rstress[i, 5] + rstress[j, 5]
+    if wi != 1.0:
+        t0 = wi * rstress[i, 0] + wj * rstress[j, 0]
+        t1 = wi * rstress[i, 1] + wj * rstress[j, 1]
+        t2 = wi * rstress[i, 2] + wj * rstress[j, 2]
+        t3 = wi * rstress[i, 3] + wj * rstress[j, 3]
+        t4 = wi * rstress[i, 4] + wj * rstress[j, 4]
+        t5 = wi * rstress[i, 5] + wj * rstress[j, 5]
+    else:
+        t0 = rstress[i, 0] + rstress[j, 0]
+        t1 = rstress[i, 1] + rstress[j, 1]
+        t2 = rstress[i, 2] + rstress[j, 2]
+        t3 = rstress[i, 3] + rstress[j, 3]
+        t4 = rstress[i, 4] + rstress[j, 4]
+        t5 = rstress[i, 5] + rstress[j, 5]
     return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
 
@@ -409,7 +422,7 @@ def _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, s
                 g0, g1, g2 = _pair_term(i, x, v, h, rho, srho2, csound, j, x, v, h, rho, srho2,
                                         csound, alpha, beta, wi, wj)
                 if art and (ri or has_r[j]):
-                    d0, d1, d2 = _pair_art(i, j, x, h, dp, rstress, n_exp)
+                    d0, d1, d2 = _pair_art(i, j, x, h, dp, rstress, n_exp, wi, wj)
                     g0 += d0
                     g1 += d1
                     g2 += d2
