@@ -265,6 +265,12 @@ class StaticResidual:
         return (np.array([b.shape], dtype=np.int64), b.par.reshape(1, -1), pos, rot, dpos, drot,
                 np.array([self._bmu]))
 
+    def cage_travel_m(self) -> float:
+        """The largest displacement (m) of a cage point from the committed pose to the
+        target: the origin's plus the rotation times the cage's bounding radius."""
+        d = self.target - self.from_pose
+        return float(np.linalg.norm(d[:3]) + np.linalg.norm(d[3:]) * self.body.par[7])
+
     def wrench(self, scratch) -> np.ndarray:
         """Contact wrench of the particles on the cage (N, N m) about its origin at the
         target pose (body.wrench_about(body.position)'s convention)."""
@@ -454,12 +460,16 @@ class SolveResult:
 def newton_krylov(res: StaticResidual, precondition: bool = True, rtol: float = 2e-3,
                   force_scale_n: float | None = None, max_newton: int = 12,
                   max_krylov: int = 200, eta_max: float = 0.1, fd_rel: float = 1e-6,
-                  shift: float = 0.0, u0: np.ndarray | None = None) -> SolveResult:
+                  shift: float = 0.1, max_step_factor: float = 2.0,
+                  u0: np.ndarray | None = None) -> SolveResult:
     """Solve r(u) = 0 by Jacobian-free Newton-Krylov: converged when |r|_2 <=
     rtol x force_scale_n (default: the cage's |F| at the current iterate, at least
     50 N, the specimen's jump_floor_n; the first evaluation's is the cage pushed into
     the foam at rest, many times the answer). GMRES's tolerance follows Eisenstat-Walker
-    (choice 2, capped at eta_max); J v by a forward difference with step
+    (choice 2, capped at eta_max); a Newton step moves no particle more than
+    max_step_factor x the cage's largest point travel (`cage_travel_m`, + 1e-3 dx0),
+    and no iterate moves one more than 1.5 times that;
+    J v by a forward difference with step
     fd_rel x (|u| + dx0) / |v|. With `precondition`, GMRES is right-preconditioned by
     -K^-1 (`pair_stiffness`, splu once)."""
     t0 = time.perf_counter()
@@ -483,6 +493,10 @@ def newton_krylov(res: StaticResidual, precondition: bool = True, rtol: float = 
         factor_s = time.perf_counter() - tf
         apply_m = lambda v: -lu.solve(v)       # noqa: E731  (J ~ -K)
     dx0 = float(res.sim.p.dx0.min())
+    cap = max_step_factor * res.cage_travel_m() + 1e-3 * dx0
+    # and no iterate further than this from x0 (nor past 0.45 of the skin, where the
+    # difference quotients' trial points would leave the neighbour list)
+    u_cap = min(1.5 * cap, 0.45 * res.nl.skin)
     krylov = 0
     hist = []
     rn = float(np.linalg.norm(r))
@@ -531,19 +545,30 @@ def newton_krylov(res: StaticResidual, precondition: bool = True, rtol: float = 
                              callback_type="pr_norm")
         krylov += it[0]
         du = apply_m(y) if apply_m is not None else y
+        # no particle goes further than the cap: a step beyond it is a near-zero-energy
+        # mode GMRES amplified, not the foam's answer
+        big = float(np.sqrt((du.reshape(-1, 3) ** 2).sum(axis=1).max()))
+        if big > cap:
+            du = du * (cap / big)
         # a backtracking line search on |r| (the crushing foam's return is not smooth)
         step = 1.0
-        for _ in range(6):
+        r_t = None
+        for _ in range(8):
             trial = base_u + step * du
+            if float(np.abs(trial).max()) > u_cap:
+                step *= 0.5
+                continue
             try:
                 r_t, sc_t = res.evaluate(trial)
-            except SPHInputError:
+            except SPHInputError:      # past the neighbour list's skin
                 step *= 0.5
                 continue
             rn_t = float(np.linalg.norm(r_t))
             if rn_t < rn or step < 0.2:
                 break
             step *= 0.5
+        if r_t is None:
+            break
         u, r, sc = trial, r_t.ravel(), sc_t
         rn_prev, rn = rn, rn_t
         tol = tolerance(sc)
