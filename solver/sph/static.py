@@ -31,11 +31,16 @@ r(u) = the net force on each particle (N). Evaluations write into scratch arrays
 the Simulation's state changes only in `commit`.
 
 The solve (`newton_krylov`): inexact Newton on r(u) = 0, GMRES on J du = -r with
-J v = (r(u + e v) - r(u)) / e (one residual evaluation per Krylov iteration), right
+J v = (r(u + e v) - r(u)) / e (one residual evaluation per Krylov iteration; the
+difference quotients hold the base point's contact set: a semi-smooth Newton step, as
+every particle next to a wall sits on the penalty's kink), a pseudo-transient shift
+and caps on the steps against the SPH's near-zero-energy modes, right
 preconditioned optionally by `pair_stiffness`: the linear-elastic Navier operator
 mu lap u + (lambda + mu) grad div u in its one-hop SPH pair form (the second-derivative
 sums of Espanol & Revenga 2003), the wall ghosts as mirrored pairs and the contacts as
 penalty springs, assembled with scipy.sparse and factorised once (splu).
+A prototype: the measurements and what it lacks are in README.md ("A static
+re-solve") and benchmarks/sph_static_resolve.py; the rig's re-solve does not use it.
 
 SI throughout: m, N, Pa; poses (x, y, z m, rotation vector rad) of the cage origin.
 """
