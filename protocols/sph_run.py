@@ -1,8 +1,8 @@
 """`run`/`compare` with `--specimen sph`: its options, progress line and field output.
 
 - options: `--resolution N` (particles per cube edge), `--edge-mm 22.4|25.4` and
-  `--momentum-form mass|volume` (the SPH pair force between the two foams' unequal
-  particle masses), refused with any other specimen (they would be silently ignored);
+  `--momentum-form mass|volume|consistent` (the SPH pair force: between the two foams'
+  unequal particle masses, or the energy-consistent form), refused with any other specimen (they would be silently ignored);
 - progress on stderr while the rig runs: SPH step, axial force of the last re-solve,
   percent of the peak force and time left (protocols/progress.py);
 - when the run's stop document comes and it was recorded (`--out FILE.h5`): the SPH
@@ -29,9 +29,9 @@ def add_arguments(p) -> None:
                    help="SPH particles per cube edge (--specimen sph; default 12)")
     p.add_argument("--edge-mm", type=float, default=None,
                    help="SPH foam cube edge in mm: 22.4 (tested, default) or 25.4 (study's FE)")
-    p.add_argument("--momentum-form", default=None, metavar="mass|volume",
-                   help="SPH pair force between particles of unequal mass (--specimen sph; "
-                        "default mass)")
+    p.add_argument("--momentum-form", default=None, metavar="mass|volume|consistent",
+                   help="SPH pair force: mass or volume (between particles of unequal "
+                        "mass) or consistent (energy-consistent; --specimen sph; default mass)")
 
 
 #: (option key of the sph builder, its flag)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from solver.sph.drivers import cage_force_ramp
+from solver.sph.numerics import Numerics
 
 FREE = (False,) * 6
 NO_ROTATION = (True, True, False, True, True, True)
@@ -15,19 +16,31 @@ def _tilt_about_y_deg(body) -> float:
     return math.degrees(math.atan2(R[0, 2], R[2, 2]))
 
 
+# 6 particles per edge (3.7 mm spacing, the rig's smallest SPH specimen): coarse,
+# but enough for the directions and balances checked here, at a third of the cost
+# of 8 per edge (cost ~ particles x steps ~ N^4; CI time); 1500 N takes the
+# 20 PCF half past yield.
+RAMP = dict(max_force=1500.0, family="CF-Issa", resolution=6, edge=22.4e-3, samples=10)
+
+
 @pytest.fixture(scope="module")
 def ramps():
-    # 6 particles per edge (3.7 mm spacing, the rig's smallest SPH specimen): coarse,
-    # but enough for the directions and balances checked here, at a third of the cost
-    # of 8 per edge (cost ~ particles x steps ~ N^4; CI time); 1500 N takes the
-    # 20 PCF half past yield.
-    kw = dict(max_force=1500.0, family="CF-Issa", resolution=6, edge=22.4e-3, samples=10)
-    return {"free": cage_force_ramp(locked=FREE, **kw),
-            "no_rotation": cage_force_ramp(locked=NO_ROTATION, **kw)}
+    return {"free": cage_force_ramp(locked=FREE, **RAMP),
+            "no_rotation": cage_force_ramp(locked=NO_ROTATION, **RAMP)}
 
 
 def test_free_cage_tilts_into_the_weaker_foam(ramps):
-    r = ramps["free"]
+    _check_free_tilt(ramps["free"])
+
+
+def test_free_cage_tilts_so_under_the_consistent_form():
+    """The energy-consistent momentum form (forces.py) passes the same checks (measured
+    tilt in README's SPH section, "The energy-consistent momentum form")."""
+    num = Numerics.from_defaults(momentum_form="consistent")
+    _check_free_tilt(cage_force_ramp(locked=FREE, numerics=num, **RAMP))
+
+
+def _check_free_tilt(r):
     body = r.sim.bodies[0]
     # 20 PCF lies at x < 0 (default weak_side): lowering that edge is a negative
     # rotation about y. Measured: -1.03 deg at 6 per edge; a symmetric block stays

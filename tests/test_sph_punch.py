@@ -13,14 +13,16 @@ import pytest
 
 from solver.materials import LinearElastic
 from solver.sph import Simulation, Wall, block, flat_punch
+from solver.sph.numerics import Numerics
 from solver.sph.particles import Particles
 
 MAT = LinearElastic(name="elastic", youngs_modulus_pa=100e6, poisson_ratio=0.3,
                     density_kg_m3=1000.0)
 
 
-def punch_stiffness(n: int) -> float:
-    """Full-model punch stiffness (N/m) from a quarter model with n particles per edge."""
+def punch_stiffness(n: int, numerics=None) -> float:
+    """Full-model punch stiffness (N/m) from a quarter model with n particles per edge,
+    under `numerics` (solver defaults if None)."""
     edge = 10e-3
     dx = edge / n
     a = edge / 4.0
@@ -41,7 +43,7 @@ def punch_stiffness(n: int) -> float:
 
     punch = flat_punch((0, 0, 0), diameter=2 * a, friction=0.0, path=path)
     sim = Simulation(parts, full.table, walls=walls, bodies=[punch], domain=(lo, hi),
-                     damping_per_s=0.5 * np.pi * c / (2 * edge))
+                     damping_per_s=0.5 * np.pi * c / (2 * edge), numerics=numerics)
     forces = []
     while sim.t < 8.0 * ramp:
         sim.step()
@@ -50,10 +52,16 @@ def punch_stiffness(n: int) -> float:
     return 4.0 * float(np.mean(forces)) / depth_max
 
 
-@pytest.mark.slow
-def test_flat_punch_stiffness_and_convergence():
+def punch_errors(numerics=None, resolutions=(12, 16)) -> list[float]:
+    """Relative stiffness errors against the half-space at each resolution."""
     a = 2.5e-3
     k_ref = 2.0 * a * MAT.youngs_modulus_pa / (1.0 - MAT.poisson_ratio ** 2)
-    err = [punch_stiffness(n) / k_ref - 1.0 for n in (12, 16)]
+    return [punch_stiffness(n, numerics) / k_ref - 1.0 for n in resolutions]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("form", ("mass", "consistent"))
+def test_flat_punch_stiffness_and_convergence(form):
+    err = punch_errors(Numerics.from_defaults(momentum_form=form))
     assert all(abs(e) < 0.15 for e in err), err
     assert abs(err[1]) < abs(err[0]), err

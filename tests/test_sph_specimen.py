@@ -26,7 +26,7 @@ def cli(*args):
     (("--resolution", "3"), "--resolution", "[6, 256]"),
     (("--edge-mm", "30"), "--edge-mm", "22.4 | 25.4"),
     (("--resolution", "256"), "--resolution", "GiB available"),
-    (("--momentum-form", "energy"), "--momentum-form", "mass | volume"),
+    (("--momentum-form", "energy"), "--momentum-form", "mass | volume | consistent"),
 ])
 def test_bad_sph_input_is_named_before_anything_is_allocated(args, flag, says):
     r = cli("run", "fc", "--specimen", "sph", *args)

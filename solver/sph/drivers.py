@@ -280,7 +280,8 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                     on_sample: Callable | None = None,
                     locked=(True, True, False, False, False, False),
                     uniform: str | None = None, load_path=((0.0, 0.0), (1.0, 1.0)),
-                    model: Model | None = None, cage_edge_radius: float = 0.0) -> RunResult:
+                    model: Model | None = None, cage_edge_radius: float = 0.0,
+                    numerics: Numerics | None = None) -> RunResult:
     """Vertical force ramp (N, compressive) on a cage free to rotate on the foam sandwich.
 
     The cage (Ti-6Al-4V, 4430 kg/m^3, its real mass and box inertia about the bottom
@@ -297,7 +298,8 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
     model: a prebuilt specimen (its own materials, layout and wall friction; `friction`
     then applies to the cage only) in place of family, resolution, edge, weak_side and
     uniform: the sensitivity study (protocols/study*.py) varies the foam this way.
-    cage_edge_radius (m): the cage's edges rounded (0: sharp)."""
+    cage_edge_radius (m): the cage's edges rounded (0: sharp). numerics: the solver's
+    (defaults if None)."""
     max_force = check_positive("max_force", max_force, "N")
     path = np.asarray(load_path, dtype=float)
     if (path.ndim != 2 or path.shape[1] != 2 or path.shape[0] < 2 or np.any(path[0] != 0.0)
@@ -324,7 +326,8 @@ def cage_force_ramp(max_force: float = 1000.0, family: str = "CF-Issa", resoluti
                 load=lambda t: (np.array([0.0, 0.0, -max_force * float(
                     np.interp(t / ramp_time, path[:, 0], path[:, 1]))]), np.zeros(3)))
     sim = Simulation(model.particles, model.table, walls=model.walls, bodies=[body],
-                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio))
+                     domain=model.domain, damping_per_s=quasi_static_damping(model, damping_ratio),
+                     numerics=numerics)
     every = max(1, int(duration / sim.dt / samples))
     hist = History()
     wall = _drive(sim, hist, duration, every,

@@ -59,10 +59,15 @@ NVG = 15
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def gradient_sums(x, v, h, xs, vs, vols, hs, rows, start, index, first, out):
+def gradient_sums(x, v, h, xs, vs, vols, hs, rows, start, index, first, out, held=None):
     """Raw velocity-gradient and moment sums of the target rows `rows` over sources
     (xs, vs, volumes vols = m / rho (m^3), hs); out (n, NVG) rows are overwritten if
-    `first`, else added to. Only rows with sources need visiting (the ghost pass)."""
+    `first`, else added to. Only rows with sources need visiting (the ghost pass).
+    held: None, the kernel's own gradient; else (True) the momentum equation's, held at
+    its peak inside the inflection point, which the energy-consistent form takes in
+    both passes so that its pair force is L's exact partner (the correction makes L
+    exact for linear fields with either). A None argument is pruned at compile time
+    (numba's dead-branch pruning), so the default pass is compiled as it was."""
     for r in prange(rows.shape[0]):
         i = rows[r]
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
@@ -77,7 +82,10 @@ def gradient_sums(x, v, h, xs, vs, vols, hs, rows, start, index, first, out):
             r2 = xi2 - xs[j, 2]
             inv_h = 2.0 / (hi + hs[j])
             q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
-            wv = -vols[j] * dw_dr_over_r_inv(q, inv_h)
+            if held is None:
+                wv = -vols[j] * dw_dr_over_r_inv(q, inv_h)
+            else:
+                wv = -vols[j] * dw_dr_over_r_momentum(q, inv_h)
             d0 = (vi0 - vs[j, 0]) * wv
             d1 = (vi1 - vs[j, 1]) * wv
             d2 = (vi2 - vs[j, 2]) * wv
@@ -101,26 +109,34 @@ def gradient_sums(x, v, h, xs, vs, vols, hs, rows, start, index, first, out):
             out[i, c] = vals[c] if first else out[i, c] + vals[c]
 
 
+@njit(cache=True, inline="always")
+def _moment_inverse(s, correct):
+    """(b00, b01, b02, b11, b12, b22) of B, the inverse of the moment matrix in the raw
+    sums s (NVG,) where `correct` and it is well conditioned (det > DET_MIN), else I."""
+    m00, m11, m22, m01, m12, m20 = s[9], s[10], s[11], s[12], s[13], s[14]
+    det = (m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m20)
+           + m20 * (m01 * m12 - m11 * m20))
+    if correct and det > DET_MIN:
+        inv = 1.0 / det
+        b00 = (m11 * m22 - m12 * m12) * inv
+        b01 = (m20 * m12 - m01 * m22) * inv
+        b02 = (m01 * m12 - m20 * m11) * inv
+        b11 = (m00 * m22 - m20 * m20) * inv
+        b12 = (m01 * m20 - m00 * m12) * inv
+        b22 = (m00 * m11 - m01 * m01) * inv
+    else:
+        b00 = b11 = b22 = 1.0
+        b01 = b02 = b12 = 0.0
+    return b00, b01, b02, b11, b12, b22
+
+
 @njit(cache=True, parallel=True)
 def finish_gradient(sums, correct, L):
     """L (n, 9, row-major, 1/s) from the raw sums, corrected by the inverse moment
     matrix where `correct` and the matrix is well conditioned (det > DET_MIN)."""
     for i in prange(sums.shape[0]):
         s = sums[i]
-        m00, m11, m22, m01, m12, m20 = s[9], s[10], s[11], s[12], s[13], s[14]
-        det = (m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m20)
-               + m20 * (m01 * m12 - m11 * m20))
-        if correct and det > DET_MIN:
-            inv = 1.0 / det
-            b00 = (m11 * m22 - m12 * m12) * inv
-            b01 = (m20 * m12 - m01 * m22) * inv
-            b02 = (m01 * m12 - m20 * m11) * inv
-            b11 = (m00 * m22 - m20 * m20) * inv
-            b12 = (m01 * m20 - m00 * m12) * inv
-            b22 = (m00 * m11 - m01 * m01) * inv
-        else:
-            b00 = b11 = b22 = 1.0
-            b01 = b02 = b12 = 0.0
+        b00, b01, b02, b11, b12, b22 = _moment_inverse(s, correct)
         for a in range(3):
             la0, la1, la2 = s[3 * a], s[3 * a + 1], s[3 * a + 2]
             L[i, 3 * a] = la0 * b00 + la1 * b01 + la2 * b02
@@ -128,15 +144,34 @@ def finish_gradient(sums, correct, L):
             L[i, 3 * a + 2] = la0 * b02 + la1 * b12 + la2 * b22
 
 
+@njit(cache=True, parallel=True)
+def consistent_rows(sums, correct, sig, vol, mass, sbw, wv):
+    """The energy-consistent form's per-particle rows (`_pair_term_consistent`):
+    sbw (n, 9, row-major) = sigma B V / m (m^2/s^2) and wv (n,) = V / m (m^3/kg), with
+    sig (n, 6, Voigt, Pa) the stress the forces act with, vol (n, m^3) the volumes the
+    velocity gradient was summed with and B its correction (from the same raw sums, so
+    the pair force is that gradient's exact partner)."""
+    for i in prange(sums.shape[0]):
+        b00, b01, b02, b11, b12, b22 = _moment_inverse(sums[i], correct)
+        f = vol[i] / mass[i]
+        s0, s1, s2, s3, s4, s5 = sig[i, 0], sig[i, 1], sig[i, 2], sig[i, 3], sig[i, 4], sig[i, 5]
+        # rows of sigma (xx xy zx / xy yy yz / zx yz zz) times B
+        sbw[i, 0] = f * (s0 * b00 + s3 * b01 + s5 * b02)
+        sbw[i, 1] = f * (s0 * b01 + s3 * b11 + s5 * b12)
+        sbw[i, 2] = f * (s0 * b02 + s3 * b12 + s5 * b22)
+        sbw[i, 3] = f * (s3 * b00 + s1 * b01 + s4 * b02)
+        sbw[i, 4] = f * (s3 * b01 + s1 * b11 + s4 * b12)
+        sbw[i, 5] = f * (s3 * b02 + s1 * b12 + s4 * b22)
+        sbw[i, 6] = f * (s5 * b00 + s4 * b01 + s2 * b02)
+        sbw[i, 7] = f * (s5 * b01 + s4 * b11 + s2 * b12)
+        sbw[i, 8] = f * (s5 * b02 + s4 * b12 + s2 * b22)
+        wv[i] = f
+
+
 @njit(cache=True, inline="always")
-def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alpha, beta,
-               wi, wj):
-    """(wi sigma_i/rho_i^2 + wj sigma_j/rho_j^2 - Pi_ij I) . grad_i W_ij (m^4/(kg s^2)):
-    times m_j the acceleration of target i due to source j, times -m_i that of j on
-    i's behalf (the term is antisymmetric in the pair); zero outside the support.
-    wi = wj = 1 is the mass form; wi = m_i/m_j, wj = m_j/m_i the volume form
-    (`_form_weights`). Indices, not row views, are passed: a view per pair costs more
-    than the pair."""
+def _pair_kinematics(i, x, v, h, rho, csound, j, xs, vs, hs, rhos, cs, alpha, beta):
+    """(r, F, Pi_ij) of the pair: r = x_i - x_j (m), F the momentum equation's
+    (dW/dr)/r (1/m^5) and the Monaghan viscosity Pi_ij (m^5/(kg s^2))."""
     r0 = x[i, 0] - xs[j, 0]
     r1 = x[i, 1] - xs[j, 1]
     r2 = x[i, 2] - xs[j, 2]
@@ -149,6 +184,20 @@ def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alph
     # Monaghan viscosity, branch-free: zero unless approaching (vr < 0)
     mu = vr * inv_h / (rr * inv_h * inv_h + 0.01)
     pi = (-alpha * 0.5 * (csound[i] + cs[j]) * mu + beta * mu * mu) * 2.0 / (rho[i] + rhos[j])
+    return r0, r1, r2, fw, pi
+
+
+@njit(cache=True, inline="always")
+def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alpha, beta,
+               wi, wj):
+    """(wi sigma_i/rho_i^2 + wj sigma_j/rho_j^2 - Pi_ij I) . grad_i W_ij (m^4/(kg s^2)):
+    times m_j the acceleration of target i due to source j, times -m_i that of j on
+    i's behalf (the term is antisymmetric in the pair); zero outside the support.
+    wi = wj = 1 is the mass form; wi = m_i/m_j, wj = m_j/m_i the volume form
+    (`_form_weights`). Indices, not row views, are passed: a view per pair costs more
+    than the pair."""
+    r0, r1, r2, fw, pi = _pair_kinematics(i, x, v, h, rho, csound, j, xs, vs, hs, rhos, cs,
+                                          alpha, beta)
     t0 = srho2[i, 0] + ss[j, 0] - pi
     t1 = srho2[i, 1] + ss[j, 1] - pi
     t2 = srho2[i, 2] + ss[j, 2] - pi
@@ -169,6 +218,28 @@ def _pair_term(i, x, v, h, rho, srho2, csound, j, xs, vs, hs, rhos, ss, cs, alph
     # Voigt (xx, yy, zz, xy, yz, zx) times r, weighted by F
     return (fw * (t0 * r0 + t3 * r1 + t5 * r2), fw * (t3 * r0 + t1 * r1 + t4 * r2),
             fw * (t5 * r0 + t4 * r1 + t2 * r2))
+
+
+@njit(cache=True, inline="always")
+def _pair_term_consistent(i, x, v, h, rho, csound, sbw, wv, j, xs, vs, hs, rhos, cs, sbws, wvs,
+                          alpha, beta):
+    """The energy-consistent form's pair term (m^4/(kg s^2)), used as `_pair_term`'s:
+    (w_j S_i + w_i S_j - Pi_ij I) . grad_i W_ij with S = sigma B V / m (sbw, row-major)
+    and w = V / m (wv), so that times m_j it is V_i V_j (sigma_i B_i + sigma_j B_j)
+    . grad_i W_ij / m_i: minus the derivative of sum_k V_k sigma_k : L_k with respect to
+    v_i, L_k the corrected velocity gradient (B_k its correction) summed with these V and
+    this grad W. The viscosity is the other forms' own."""
+    r0, r1, r2, fw, pi = _pair_kinematics(i, x, v, h, rho, csound, j, xs, vs, hs, rhos, cs,
+                                          alpha, beta)
+    wi = wv[i]
+    wj = wvs[j]
+    a0 = (wj * (sbw[i, 0] * r0 + sbw[i, 1] * r1 + sbw[i, 2] * r2)
+          + wi * (sbws[j, 0] * r0 + sbws[j, 1] * r1 + sbws[j, 2] * r2) - pi * r0)
+    a1 = (wj * (sbw[i, 3] * r0 + sbw[i, 4] * r1 + sbw[i, 5] * r2)
+          + wi * (sbws[j, 3] * r0 + sbws[j, 4] * r1 + sbws[j, 5] * r2) - pi * r1)
+    a2 = (wj * (sbw[i, 6] * r0 + sbw[i, 7] * r1 + sbw[i, 8] * r2)
+          + wi * (sbws[j, 6] * r0 + sbws[j, 7] * r1 + sbws[j, 8] * r2) - pi * r2)
+    return fw * a0, fw * a1, fw * a2
 
 
 @njit(cache=True, inline="always")
@@ -264,10 +335,10 @@ def _merge_rows(chunk_lo, chunk_top, off, buf, n, out, ncol):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _gradient_half(x, v, h, vols, start, index, chunk_lo, off, buf, n, scr):
+def _gradient_half(x, v, h, vols, start, index, chunk_lo, off, buf, n, scr, held):
     """The half-list velocity-gradient sums into buf (n + overflow rows, NVG): rows
     0..n-1 the particles', n + off[c].. chunk c's overflow rows. scr (chunks, 8, row
-    length): per-chunk scratch of a row's pair geometry.
+    length): per-chunk scratch of a row's pair geometry. held: as `gradient_sums`'.
 
     Two loops per row: the first computes each pair's geometry and kinematics (no
     reduction, no scatter, so it vectorises and gives what the scalar loop gives);
@@ -300,7 +371,10 @@ def _gradient_half(x, v, h, vols, start, index, chunk_lo, off, buf, n, scr):
                 r2 = xi2 - x[j, 2]
                 inv_h = 2.0 / (hi_ + h[j])
                 q = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) * inv_h
-                f = -dw_dr_over_r_inv(q, inv_h)
+                if held is None:
+                    f = -dw_dr_over_r_inv(q, inv_h)
+                else:
+                    f = -dw_dr_over_r_momentum(q, inv_h)
                 s[0, kk] = r0
                 s[1, kk] = r1
                 s[2, kk] = r2
@@ -386,19 +460,23 @@ def _gradient_half(x, v, h, vols, start, index, chunk_lo, off, buf, n, scr):
             buf[i, 14] += m20
 
 
-def gradient_pairs(x, v, h, vols, nl, out):
+def gradient_pairs(x, v, h, vols, nl, out, held=False):
     """Raw velocity-gradient and moment sums (out (n, NVG), overwritten) over the real
     neighbours of the half list `nl` (neighbours.NeighbourList), each pair once;
-    vols = m / rho (m^3). The wall ghosts are added after by `gradient_sums`."""
+    vols = m / rho (m^3). The wall ghosts are added after by `gradient_sums`.
+    held: the momentum equation's kernel gradient (`gradient_sums`; the consistent
+    form), else the kernel's own."""
     n = x.shape[0]
     buf, scr = nl.gradient_buffers(NVG)
-    _gradient_half(x, v, h, vols, nl.start, nl.index, nl.chunk_lo, nl.overflow_off, buf, n, scr)
+    _gradient_half(x, v, h, vols, nl.start, nl.index, nl.chunk_lo, nl.overflow_off, buf, n, scr,
+                   True if held else None)
     _merge_rows(nl.chunk_lo, nl.chunk_top, nl.overflow_off, buf, n, out, NVG)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, start, index,
-                        chunk_lo, chunk_top, off, alpha, beta, art, n_exp, volume, ov, acc):
+                        chunk_lo, chunk_top, off, alpha, beta, art, n_exp, volume, sbw, wv, ov,
+                        acc):
     nch = chunk_lo.shape[0] - 1
     for c in prange(nch):
         lo, hi = chunk_lo[c], chunk_lo[c + 1]
@@ -418,9 +496,16 @@ def _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, s
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 mj = mass[j]
-                wi, wj = _form_weights(volume, mi, mj)
-                g0, g1, g2 = _pair_term(i, x, v, h, rho, srho2, csound, j, x, v, h, rho, srho2,
-                                        csound, alpha, beta, wi, wj)
+                # sbw None (the mass and volume forms) is pruned at compile time
+                if sbw is None:
+                    wi, wj = _form_weights(volume, mi, mj)
+                    g0, g1, g2 = _pair_term(i, x, v, h, rho, srho2, csound, j, x, v, h, rho,
+                                            srho2, csound, alpha, beta, wi, wj)
+                else:
+                    # the artificial stress keeps the mass form's weights
+                    wi = wj = 1.0
+                    g0, g1, g2 = _pair_term_consistent(i, x, v, h, rho, csound, sbw, wv, j, x,
+                                                       v, h, rho, csound, sbw, wv, alpha, beta)
                 if art and (ri or has_r[j]):
                     d0, d1, d2 = _pair_art(i, j, x, h, dp, rstress, n_exp, wi, wj)
                     g0 += d0
@@ -450,7 +535,7 @@ def spacing(dx0, h, h0):
 
 
 def accelerations(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, nl, alpha, beta,
-                  n_exp, acc, volume=False):
+                  n_exp, acc, volume=False, consistent=None):
     """Write the SPH acceleration (n, 3, m/s^2) from stress, viscosity and (where a
     particle of the pair carries one, has_r) the artificial stress, over the real
     neighbours of the half list `nl`, each pair once and to both sides, so linear
@@ -458,22 +543,32 @@ def accelerations(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, nl, alp
     dx0 h / h0 (`spacing`), the artificial stress's f = 1 distance; srho2, rstress
     (n, 6): sigma / rho^2 and R / rho^2 (Voigt); csound (n,) m/s; n_exp: the
     artificial-stress exponent; volume: the
-    multi-phase form between particles of unequal mass (`_form_weights`)."""
+    multi-phase form between particles of unequal mass (`_form_weights`); consistent:
+    None, or the energy-consistent form's rows (sbw, wv) from `consistent_rows`, whose
+    pair term (`_pair_term_consistent`) then replaces the stress term (srho2 unused)."""
     art = bool(has_r.any())
+    sbw, wv = (None, None) if consistent is None else consistent
     _accelerations_half(x, v, mass, rho, h, dp, srho2, rstress, has_r, csound, nl.start,
                         nl.index, nl.chunk_lo, nl.chunk_top, nl.overflow_off, alpha, beta, art,
-                        n_exp, bool(volume), nl.overflow, acc)
+                        n_exp, bool(volume), sbw, wv, nl.overflow, acc)
     _merge_overflow(nl.chunk_lo, nl.chunk_top, nl.overflow_off, nl.overflow, acc, 3)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def ghost_accelerations(x, v, mass, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg,
-                        wall_of, rows, start, index, alpha, beta, volume, out):
+def _ghost_accelerations(x, v, mass, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg,
+                         wall_of, rows, start, index, alpha, beta, volume, out, sbw, wv, sbwg,
+                         wvg, wall2, wall3, wn):
     """Acceleration (m/s^2) of each real particle of `rows` (those with ghost
     neighbours) due to the ghosts of each wall: out (n, nwall, 3), those rows
     overwritten (the others stay zero from the last neighbour build). Stress and
     viscosity only: the artificial stress of a ghost pair would only matter for a
-    specimen pulled off a wall."""
+    specimen pulled off a wall.
+
+    sbw not None: the energy-consistent form's pair term, with the particles' rows (sbw,
+    wv) and the ghosts' (sbwg, wvg: ghosts.mirror_consistent), and the edge and corner
+    ghosts (mirrored across wall_of, wall2 and wall3 >= 0, the walls' inward normals wn):
+    such a ghost's push is shared out along those walls' normals (the rest, along their
+    common edge, to wall_of), so each wall's friction sees its own normal push."""
     nw = out.shape[1]
     for r in prange(rows.shape[0]):
         i = rows[r]
@@ -484,10 +579,38 @@ def ghost_accelerations(x, v, mass, rho, h, srho2, csound, xg, vg, mg, rhog, hg,
         for k in range(start[i], start[i + 1]):
             j = index[k]
             mj = mg[j]
-            wi, wj = _form_weights(volume, mass[i], mj)
-            c0, c1, c2 = _pair_term(i, x, v, h, rho, srho2, csound, j, xg, vg, hg, rhog, sg,
-                                    cg, alpha, beta, wi, wj)
-            wl = wall_of[j]
-            out[i, wl, 0] += mj * c0
-            out[i, wl, 1] += mj * c1
-            out[i, wl, 2] += mj * c2
+            # sbw None (the mass and volume forms) is pruned at compile time
+            if sbw is None:
+                wi, wj = _form_weights(volume, mass[i], mj)
+                c0, c1, c2 = _pair_term(i, x, v, h, rho, srho2, csound, j, xg, vg, hg, rhog, sg,
+                                        cg, alpha, beta, wi, wj)
+                wl = wall_of[j]
+                out[i, wl, 0] += mj * c0
+                out[i, wl, 1] += mj * c1
+                out[i, wl, 2] += mj * c2
+            else:
+                c0, c1, c2 = _pair_term_consistent(i, x, v, h, rho, csound, sbw, wv, j, xg, vg,
+                                                   hg, rhog, cg, sbwg, wvg, alpha, beta)
+                f0, f1, f2 = mj * c0, mj * c1, mj * c2
+                for wk in (wall2[j], wall3[j]):
+                    if wk >= 0:
+                        pn = f0 * wn[wk, 0] + f1 * wn[wk, 1] + f2 * wn[wk, 2]
+                        out[i, wk, 0] += pn * wn[wk, 0]
+                        out[i, wk, 1] += pn * wn[wk, 1]
+                        out[i, wk, 2] += pn * wn[wk, 2]
+                        f0 -= pn * wn[wk, 0]
+                        f1 -= pn * wn[wk, 1]
+                        f2 -= pn * wn[wk, 2]
+                wl = wall_of[j]
+                out[i, wl, 0] += f0
+                out[i, wl, 1] += f1
+                out[i, wl, 2] += f2
+
+
+def ghost_accelerations(x, v, mass, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg,
+                        wall_of, rows, start, index, alpha, beta, volume, out, consistent=None):
+    """`_ghost_accelerations` (its doc); consistent: None, or the energy-consistent
+    form's (sbw, wv, sbwg, wvg, wall2, wall3, wn)."""
+    consistent_args = (None,) * 7 if consistent is None else consistent
+    _ghost_accelerations(x, v, mass, rho, h, srho2, csound, xg, vg, mg, rhog, hg, sg, cg,
+                         wall_of, rows, start, index, alpha, beta, volume, out, *consistent_args)

@@ -27,9 +27,9 @@ from . import bodies as bodies_mod
 from . import neighbours
 from . import walls as walls_mod
 from .errors import SimulationError, SPHInputError
-from .forces import (NVG, accelerations, finish_gradient, ghost_accelerations, gradient_pairs,
-                     gradient_sums, spacing)
-from .ghosts import Ghosts, mirror_kinematics, mirror_stress
+from .forces import (NVG, accelerations, consistent_rows, finish_gradient, ghost_accelerations,
+                     gradient_pairs, gradient_sums, spacing)
+from .ghosts import Ghosts, mirror_consistent, mirror_kinematics, mirror_stress
 from .monitor import check_step
 from .numerics import Numerics
 from .particles import Particles
@@ -137,6 +137,10 @@ class Simulation:
         self.rstress = np.zeros((n, 6))
         self.has_r = np.zeros(n, dtype=np.bool_)
         self.acc = np.zeros((n, 3))
+        # the energy-consistent form's rows (forces.consistent_rows), made each step
+        nc = n if self.num.consistent_form else 0
+        self.sbw = np.zeros((nc, 9))
+        self.wv = np.zeros(nc)
         self.csound = self._sound_speed()
         self._bad = np.full(NCHUNK, -1, dtype=np.int64)
         self._adv = np.zeros((NCHUNK, 7))
@@ -185,7 +189,8 @@ class Simulation:
         self._pack_walls()
         self._wall_ref = self._packed_walls[0].copy()
         wp, wn, _, _ = self._packed_walls
-        self.ghosts = Ghosts.select(self.p.x, wp, wn, self.nl.cutoff)
+        self.ghosts = Ghosts.select(self.p.x, wp, wn, self.nl.cutoff,
+                                    edges=self.num.consistent_form)
         self._mirror_kinematics()
         self.gstart, self.gindex = neighbours.cross_pairs(self.p.x, self.ghosts.x, self.nl.cutoff)
         # the ghost passes visit only the rows next to a wall: a pass over all rows
@@ -209,7 +214,7 @@ class Simulation:
             return
         wp, wn, wv, _ = self._packed_walls
         mirror_kinematics(p.x, p.v, p.mass, p.rho, p.h, p.dx0, wp, wn, wv, g.parent, g.wall,
-                          g.x, g.v, g.mass, g.rho, g.h, g.dx0)
+                          g.x, g.v, g.mass, g.rho, g.h, g.dx0, g.wall2, g.wall3)
 
     def _wall_shift(self) -> float:
         """Largest wall displacement (m) since the last rebuild (ghosts move twice as much)."""
@@ -227,10 +232,14 @@ class Simulation:
         p, t, g = self.p, self.table, self.ghosts
         self._pack_walls()
         self._mirror_kinematics()
-        gradient_pairs(p.x, p.v, p.h, p.mass / p.rho, self.nl, self.gsum)
+        consistent = self.num.consistent_form
+        vol = p.mass / p.rho
+        # the consistent form sums the velocity gradient with the momentum equation's
+        # kernel gradient, whose partner its pair force is
+        gradient_pairs(p.x, p.v, p.h, vol, self.nl, self.gsum, consistent)
         if g.n:
             gradient_sums(p.x, p.v, p.h, g.x, g.v, g.mass / g.rho, g.h, self.ghost_rows,
-                          self.gstart, self.gindex, False, self.gsum)
+                          self.gstart, self.gindex, False, self.gsum, True if consistent else None)
         finish_gradient(self.gsum, self.num.kernel_correction, self.L)
         update_particles(self.L, dt, p.rho, p.rho0, p.h0, p.h, p.mass, p.sig, p.state, p.mat,
                          p.eint, t.kinds, t.par, t.ceps, t.csig, t.cn, self.num.artificial_stress,
@@ -238,25 +247,44 @@ class Simulation:
                          self.srho2, self.rstress, self.has_r, self.csound, NCHUNK, self._bad)
         if g.n:
             mirror_stress(self.srho2, self.rstress, self.has_r, self.csound, self._packed_walls[1],
-                          g.parent, g.wall, g.srho2, g.rstress, g.has_r, g.csound)
+                          g.parent, g.wall, g.srho2, g.rstress, g.has_r, g.csound, g.wall2,
+                          g.wall3)
+        if consistent:
+            # the volumes and B the velocity gradient was summed with, the stress just made
+            consistent_rows(self.gsum, self.num.kernel_correction, p.sig, vol, p.mass, self.sbw,
+                            self.wv)
+            if g.n:
+                mirror_consistent(self.sbw, self.wv, self._packed_walls[1], g.parent, g.wall,
+                                  g.wall2, g.wall3, g.sbw, g.wv)
 
-    def _forces(self, dt: float) -> None:
+    def _pair_forces(self) -> None:
+        """The SPH accelerations (m/s^2): acc over the real pairs, aw (n, nwall, 3) over
+        each wall's ghosts; no contact."""
         p, num = self.p, self.num
+        rows = (self.sbw, self.wv) if num.consistent_form else None
         accelerations(p.x, p.v, p.mass, p.rho, p.h, spacing(p.dx0, p.h, p.h0), self.srho2,
                       self.rstress, self.has_r, self.csound, self.nl, num.alpha, num.beta,
-                      num.artificial_stress_exponent, self.acc, num.volume_form)
-        power = 0.0
+                      num.artificial_stress_exponent, self.acc, num.volume_form, rows)
         if self.walls:
             g = self.ghosts
-            wp, wn, wv, wmu = self._packed_walls
             ghost_accelerations(p.x, p.v, p.mass, p.rho, p.h, self.srho2, self.csound, g.x,
                                 g.v, g.mass, g.rho, g.h, g.srho2, g.csound, g.wall,
                                 self.ghost_rows, self.gstart, self.gindex, num.alpha, num.beta,
-                                num.volume_form, self.aw)
+                                num.volume_form, self.aw, None if rows is None else
+                                (*rows, g.sbw, g.wv, g.wall2, g.wall3, self._packed_walls[1]))
+
+    def _forces(self, dt: float) -> None:
+        p, num = self.p, self.num
+        self._pair_forces()
+        power = 0.0
+        if self.walls:
+            wp, wn, wv, wmu = self._packed_walls
             walls_mod.wall_contacts(p.x, p.v, p.mass, p.dx0, p.mat, self.table.par, self.aw,
                                     wp, wn, wv, wmu, num.contact_stiffness_factor,
                                     num.contact_damping_ratio, num.friction_stop_fraction, dt,
-                                    NCHUNK, self.acc, self._wbuf)
+                                    NCHUNK, self.acc, self._wbuf,
+                                    walls_mod.CONSISTENT_RADIUS_FACTOR
+                                    if num.consistent_form else 1.0)
             sums = self._wbuf.sum(axis=0)
             self.wall_force = sums[: len(self.walls), :3].copy()
             power += float(sums[: len(self.walls), 3].sum())

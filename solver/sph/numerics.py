@@ -20,7 +20,7 @@ _RANGES = {
 }
 
 #: Momentum equation forms between particles of unequal mass (defaults.toml).
-MOMENTUM_FORMS = ("mass", "volume")
+MOMENTUM_FORMS = ("mass", "volume", "consistent")
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,12 @@ class Numerics:
     def volume_form(self) -> bool:
         """Whether the pair forces take the multi-phase (volume) form (defaults.toml)."""
         return self.momentum_form == "volume"
+
+    @property
+    def consistent_form(self) -> bool:
+        """Whether the pair forces take the energy-consistent form, the corrected velocity
+        gradient's partner, with edge and corner wall images (defaults.toml)."""
+        return self.momentum_form == "consistent"
 
     def with_(self, **changes) -> "Numerics":
         return replace(self, **changes)

@@ -192,7 +192,8 @@ class SphOptions:
                                          # "volume" (Hu & Adams). The two foams differ
                                          # in density 1.5x; FC 8 to the peak: 4 kN
                                          # figures within 0.7 % / 3 % of each other
-                                         # (benchmarks/results/sph_momentum_form_ab_8.json)
+                                         # (benchmarks/results/sph_momentum_form_ab_8.json);
+                                         # "consistent": the energy-consistent form
 
 
 def check_options(o: SphOptions) -> None:
@@ -824,7 +825,7 @@ def build(family: str, fixture: FixtureCoupling, materials=None, winkler_overrid
           sph_options: SphOptions | None = None, pair=None, model_factory=None,
           **rest) -> Specimen:
     """Registry builder of "sph": --resolution N, --edge-mm 22.4|25.4, --momentum-form
-    mass|volume; pair and model_factory as SphFoam takes them (the study's foams)."""
+    mass|volume|consistent; pair and model_factory as SphFoam takes them (the study's foams)."""
     for k, v in (("materials", materials), ("winkler_overrides", winkler_overrides), *rest.items()):
         if v is not None:
             raise SpecimenError(k, v, "not set: the sph specimen takes no such option")

@@ -21,6 +21,17 @@ from .contact import contact_force, particle_radius, penalty_constants
 from .errors import SPHInputError
 from .reduce import chunk_bounds
 
+#: The wall penalty's radius over the particle's contact radius under the
+#: energy-consistent momentum form. Its wall images (edges and corners included) carry
+#: a uniform stress's traction exactly (tests/test_sph_consistent_form.py), so the
+#: penalty is only a backup against penetration, acting within a quarter of the initial
+#: spacing (the image then half a spacing away). At the full radius (half the initial
+#: spacing, 1.0) it pushes the first layer off a wall as soon as the lattice is
+#: compressed towards it (at 30 % confined strain the half spacing is 0.37 of it): the
+#: confined block's platen then read 6.5 % high, a quarter of its force the penalty's,
+#: against 1.2 % with the backup radius (README, "The energy-consistent momentum form").
+CONSISTENT_RADIUS_FACTOR = 0.5
+
 
 @dataclass
 class Wall:
@@ -66,11 +77,12 @@ def pack(walls: list[Wall]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 @njit(cache=True, parallel=True)
 def wall_contacts(x, v, mass, dx0, mat, par, aw, wp, wn, wv, wmu, k_factor, zeta, eta, dt,
-                  nchunk, acc, buf):
+                  nchunk, acc, buf, radius_factor=1.0):
     """Add the ghost accelerations aw (n, nwall, 3) and the wall contact (penalty,
     friction) accelerations to acc; buf[c, w] = (force on wall (3) N, power into the
     particles W) summed over chunk c. The ghosts' normal push is the normal force
-    of the friction law."""
+    of the friction law. radius_factor: the penalty's radius over the contact radius
+    (CONSISTENT_RADIUS_FACTOR under the energy-consistent form)."""
     n = x.shape[0]
     nw = wp.shape[0]
     for c in prange(nchunk):
@@ -79,7 +91,7 @@ def wall_contacts(x, v, mass, dx0, mat, par, aw, wp, wn, wv, wmu, k_factor, zeta
             for k in range(4):
                 buf[c, w, k] = 0.0
         for i in range(lo, hi):
-            r = particle_radius(dx0[i])
+            r = particle_radius(dx0[i]) * radius_factor
             m = mass[i]
             mid = mat[i]
             kc, cc = penalty_constants(k_factor, zeta, par[mid, P_K] + 4.0 / 3.0 * par[mid, P_G],
