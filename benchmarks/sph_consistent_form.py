@@ -2,13 +2,15 @@
 energy-consistent form, `momentum_form = "consistent"`, solver/sph/forces.py).
 
     NUMBA_NUM_THREADS=1 PYTHONPATH=. python benchmarks/sph_consistent_form.py \
-        mass|volume|consistent CASE[,CASE...] [--indent-depth-mm 2] [--tag NAME]
+        mass|volume|consistent CASE[,CASE...] [--indent-depth-mm 2] [--punch-per-edge 12,16] \
+        [--wall-radius-factor F] [--opt KEY=VALUE] [--tag NAME]
 
 CASE:
 - confined: the 6^3 foam block in six frictionless walls against the single-element
   confined curve (tests/test_sph_confined.py: stress error at 2-30 % strain, tolerance 5 %);
 - punch: the elastic flat punch's stiffness against the half-space, quarter model at
-  12 and 16 per edge (tests/test_sph_punch.py: tolerance 15 %, error falling with N);
+  12 and 16 per edge (tests/test_sph_punch.py: tolerance 15 %, error falling with N;
+  --punch-per-edge for others);
 - cage: the free cage's tilt into the weaker foam, 6 per edge, 1500 N
   (tests/test_sph_cage.py: tilt below -0.5 deg, Fz within 5 %, moment below 5 % of
   F times the half-footprint, KE/IE below 0.1), and the rotation-locked ramp's moment;
@@ -57,10 +59,10 @@ def case_confined(num: Numerics, args) -> dict:
 
 def case_punch(num: Numerics, args) -> dict:
     from test_sph_punch import punch_errors
-    res = (12, 16)
+    res = tuple(int(n) for n in args.punch_per_edge.split(","))
     err = punch_errors(num, res)
     return {"per_edge": list(res), "stiffness_error": err, "tolerance": 0.15,
-            "converging": abs(err[1]) < abs(err[0])}
+            "converging": bool(np.all(np.diff(np.abs(err)) < 0.0))}
 
 
 def _tilt_about_y_deg(body) -> float:
@@ -81,7 +83,18 @@ def case_cage(num: Numerics, args) -> dict:
             "free_sink_mm": -1e3 * float(free.sim.bodies[0].position[2]),
             "locked_my_nm": float(wl[4]),
             "locked_sink_mm": -1e3 * float(locked.sim.bodies[0].position[2]),
-            "free_internal_j": free.sim.internal_j, "steps": free.sim.steps + locked.sim.steps}
+            "free_internal_j": free.sim.internal_j, "free_work_j": _cage_work(free),
+            # the solver's own integral of the boundary power (walls and cage, per step)
+            "free_energy_in_j": free.sim.energy_in_j,
+            "steps": free.sim.steps + locked.sim.steps}
+
+
+def _cage_work(r) -> float:
+    """The load's work on the cage (J): its force integrated over its sink, from the
+    samples (trapezoids; the foam's IE is to be compared with it)."""
+    from solver.sph.quasi_static import indenter_work
+    h = r.history.arrays()
+    return float(indenter_work(h["depth_m"], h["force_n"])[-1])
 
 
 def case_indent(num: Numerics, args) -> dict:
@@ -97,10 +110,10 @@ def case_indent(num: Numerics, args) -> dict:
     # the hold's force through it (the increment's hold force is its last sample)
     t, f, d = h["time_s"], h["force_n"], h["depth_m"]
     for row in inc:
-        at = np.flatnonzero(d >= row["depth_mm"] * 1e-3 * (1.0 - 1e-9))
-        if at.size:
-            tail = (t >= t[at[0]]) & (d >= row["depth_mm"] * 1e-3 * (1.0 - 1e-9))
-            ft = f[tail]
+        # the hold: the samples at the increment's depth (the next ramp goes deeper)
+        held = np.abs(d - row["depth_mm"] * 1e-3) <= 1e-9 * row["depth_mm"] * 1e-3
+        if held.any():
+            ft = f[held]
             row["hold_trace_n"] = [float(x) for x in ft[:: max(1, ft.size // 10)]]
             row["hold_mean_last_quarter_n"] = float(ft[-max(1, ft.size // 4):].mean())
     from solver.sph.quasi_static import indenter_work
@@ -108,6 +121,9 @@ def case_indent(num: Numerics, args) -> dict:
     sel = w > 0.02 * w[-1]
     return {"tip": "flat", "per_10_mm": 8, "speed_fraction": SLOW_PACE, "pacing": "fixed",
             "increments": inc, "peak_force_n": r.peak_force_n, "steps": r.sim.steps,
+            # the solver's own integral of the boundary power (walls and indenter, per step)
+            "energy_in_j": r.sim.energy_in_j, "internal_j": r.sim.internal_j,
+            "kinetic_j": r.sim.kinetic_j,
             "ie_over_work_range": [float((h["internal_j"][sel] / w[sel]).min()),
                                    float((h["internal_j"][sel] / w[sel]).max())]}
 
@@ -130,6 +146,10 @@ def main(argv=None) -> int:
     ap.add_argument("cases")
     ap.add_argument("--indent-depth-mm", type=float, default=2.0)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                    help="a solver numerics override (defaults.toml key), repeatable")
+    ap.add_argument("--punch-per-edge", default="12,16",
+                    help="the punch case's resolutions (the test's: 12,16)")
     ap.add_argument("--wall-radius-factor", type=float, default=None,
                     help="the consistent form's wall penalty radius over the contact radius "
                          "(solver/sph/walls.py CONSISTENT_RADIUS_FACTOR; an ablation)")
@@ -142,13 +162,19 @@ def main(argv=None) -> int:
     bad = [c for c in names if c not in CASES]
     if bad:
         ap.error(f"unknown case {bad[0]!r}: one of {', '.join(CASES)}")
-    num = Numerics.from_defaults(momentum_form=args.form)
+    opts = {}
+    for item in args.opt:
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--opt {item!r}: KEY=VALUE")
+        opts[key] = json.loads(value) if value not in ("true", "false") else value == "true"
+    num = Numerics.from_defaults(momentum_form=args.form, **opts)
     OUT.mkdir(exist_ok=True)
     for name in names:
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         res = CASES[name](num, args)
-        res.update({"case": name, "momentum_form": args.form,
+        res.update({"case": name, "momentum_form": args.form, "numerics_overrides": opts,
                     "wall_radius_factor": walls_mod.CONSISTENT_RADIUS_FACTOR,
                     "wall_s": time.perf_counter() - t0,
                     "load_start": load0, "load_end": os.getloadavg()[0], "commit": _commit(),

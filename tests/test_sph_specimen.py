@@ -49,7 +49,7 @@ def test_the_momentum_form_reaches_the_sph_and_its_record():
     20/30 PCF interface (1.5x density), so the cage wrench 120 um deep changes, but by
     well under 1 % of the axial load (measured: Fx 2.4 N, Fz 0.6 N at 744 N)."""
     w = {}
-    for form in ("mass", "volume"):
+    for form in ("mass", "volume", "consistent"):
         sp = make("sph", "CF-Issa", FixtureCoupling("fc"), resolution=6, momentum_form=form)
         w[form] = sp.respond(np.array([0.0, 0.0, -1.2e-4, 0.0, 0.0, 0.0]))
         assert sp.foam.sim.num.momentum_form == form
@@ -57,6 +57,10 @@ def test_the_momentum_form_reaches_the_sph_and_its_record():
     d = np.abs(w["volume"] - w["mass"])
     assert d[0] > 1e-3 * w["mass"][2]                  # the option is not ignored
     assert np.all(d[:3] < 0.01 * w["mass"][2]) and np.all(d[3:] < 0.01 * w["mass"][2] * 8e-3)
+    # the energy-consistent form reaches it too (a different answer everywhere: it is not
+    # the mass form between equal masses)
+    fz = w["consistent"][2]
+    assert fz > 0.0 and abs(fz - w["mass"][2]) > 1e-3 * w["mass"][2]
 
 
 def test_resolve_answers_the_sph_wrench_and_a_secant_tangent():
