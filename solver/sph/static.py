@@ -138,6 +138,11 @@ class StaticResidual:
     def __init__(self, sim, body, target, friction: str = "none"):
         if friction not in FRICTIONS:
             raise SPHInputError("static.friction", friction, " | ".join(FRICTIONS))
+        if sim.num.consistent_form:
+            # its pair force needs the per-particle rows of forces.consistent_rows, which
+            # this residual does not build: refuse rather than solve another model
+            raise SPHInputError("momentum_form", sim.num.momentum_form,
+                                "mass | volume (the static residual has no consistent form)")
         self.sim = sim
         self.body = body
         self.friction = friction
@@ -194,7 +199,7 @@ class StaticResidual:
         gradient_pairs(x0, u, p.h, p.mass / p.rho, self.nl, gsum)
         if g.n:
             mirror_kinematics(x0, u, p.mass, p.rho, p.h, p.dx0, wp, wn, wv, g.parent, g.wall,
-                              g.x, g.v, g.mass, g.rho, g.h, g.dx0)
+                              g.x, g.v, g.mass, g.rho, g.h, g.dx0, g.wall2, g.wall3)
             gradient_sums(x0, u, p.h, g.x, g.v, g.mass / g.rho, g.h, sim.ghost_rows, sim.gstart,
                           sim.gindex, False, gsum)
         finish_gradient(gsum, num.kernel_correction, H)
@@ -222,8 +227,9 @@ class StaticResidual:
         aw = np.zeros((self.n, len(sim.walls), 3))
         if g.n:
             mirror_kinematics(x, self._zeros, p.mass, rho, h, p.dx0, wp, wn, wv, g.parent,
-                              g.wall, g.x, g.v, g.mass, g.rho, g.h, g.dx0)
-            mirror_stress(srho2, rstress, has_r, csound, wn, g.parent, g.wall, *gs)
+                              g.wall, g.x, g.v, g.mass, g.rho, g.h, g.dx0, g.wall2, g.wall3)
+            mirror_stress(srho2, rstress, has_r, csound, wn, g.parent, g.wall, *gs, g.wall2,
+                          g.wall3)
             ghost_accelerations(x, self._zeros, p.mass, rho, h, srho2, csound, g.x, g.v,
                                 g.mass, g.rho, g.h, gs[0], gs[3], g.wall, sim.ghost_rows,
                                 sim.gstart, sim.gindex, 0.0, 0.0, num.volume_form, aw)
