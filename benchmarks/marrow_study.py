@@ -26,11 +26,12 @@ the first line):
    study goes on (a rerun does not retry it). `--reuse-from TAG` copies into this
    table the runs of marrow_indent_TAG.csv (rows and run records) that this study
    would make, listed under `reused` in the JSON, so a seed study can be completed
-   without rerunning the seeds an earlier table holds. Each run's histories (time, depth, force, kinetic and internal
-   energy, pace) and its particles' positions and materials at 0, 6 and 10 mm go to
+   without rerunning the seeds an earlier table holds. Each run's histories (time,
+   depth, force, kinetic and internal energy, pace) and its particles' positions,
+   materials, densities and plastic strains at 0, 6 and 10 mm go to
    marrow_runs[_tag]/TIP_FRACTION_RES_sSEED.json (SB-CF-187;
-   TIP_MATERIAL_FRACTION_RES_sSEED.json for another bone; SI, unit in each key), so a test or
-   a contact check can be made afterwards (benchmarks/marrow_contact.py).
+   TIP_MATERIAL_FRACTION_RES_sSEED.json for another bone; SI, unit in each key), so a
+   test or a contact check can be made afterwards (benchmarks/marrow_contact.py).
    marrow_indent[_tag]_spread.csv: per case and increment the loading and hold
    force's median, min and max over the seeds, and the peak's.
    A figure marrow_indent[_tag].png draws the loading force (mean over each ramp's
@@ -187,8 +188,8 @@ def run_name(tip: str, material: str, f: float, n: int, seed: int) -> str:
 
 
 def run_record(r, tip: str, material: str, f: float, n: int, seed: int, wall: float) -> dict:
-    """One run's sampled history and its 10 mm field snapshot (positions, material), SI
-    with the unit in each key, so a quasi-static test or a contact check can be
+    """One run's sampled history and its field snapshots (positions, material, density,
+    plastic strain), SI with the unit in each key, so a quasi-static test or a contact check can be
     evaluated afterwards without rerunning."""
     h = r.history
     rec = {"tip": tip, "material": material, "marrow_fraction": f, "resolution": n, "seed": seed, "wall_s": wall,
@@ -204,6 +205,10 @@ def run_record(r, tip: str, material: str, f: float, n: int, seed: int, wall: fl
             "depth_m": sn.depth_m, "time_s": sn.time_s, "spacing_m": sn.spacing_m,
             "position_m": np.round(sn.fields["position"], 9).tolist(),
             "material_id": sn.fields["material_id"].astype(int).tolist(),
+            # the study's cross-section fields; the plastic strain also says which points
+            # of a material with a failure strain (SB-MPK) have failed
+            "density_kg_m3": np.round(sn.fields["density"], 6).tolist(),
+            "plastic_strain": np.round(sn.fields["plastic_strain"], 9).tolist(),
             "body_position_m": None if b is None else np.asarray(b.position).tolist()})
     return rec
 

@@ -68,10 +68,14 @@ def _result(material: str) -> SimpleNamespace:
                            kinetic_j=[1e-9] * 9, internal_j=list(d * d * 5e3))
     inc = {"depth_mm": 2.0, "ramp_force_n": 18.0, "hold_force_n": 15.0, "ramp_s": 0.02,
            "ke_work_ratio": 1e-3, "max_ke_ratio": 0.01, "mean_ke_ratio": 0.005}
+    # the 10 mm fields of 8 points, two past SB-MPK's failure strain (0.095)
+    fields = {"position": np.zeros((8, 3)), "material_id": np.zeros(8),
+              "density": np.full(8, 312.0), "plastic_strain": np.r_[np.zeros(6), 0.1, 0.2]}
+    snap = SimpleNamespace(depth_m=10e-3, time_s=0.1, spacing_m=1e-3, fields=fields, body=None)
     sim = SimpleNamespace(p=SimpleNamespace(mat=np.zeros(8, dtype=int)), steps=100,
                           num=SimpleNamespace(momentum_form="mass"))
     return SimpleNamespace(history=hist, increments=[inc], peak_force_n=20.0, max_ke_ratio=0.01,
-                           sim=sim, snapshots=[], pacing={"factor": [1.0], "factor_time_s": [0.0],
+                           sim=sim, snapshots=[snap], pacing={"factor": [1.0], "factor_time_s": [0.0],
                                                           "min_factor_used": 1.0})
 
 
@@ -103,7 +107,10 @@ def test_the_material_reaches_the_driver_the_rows_and_the_records(tmp_path, monk
     assert [(m["material"], m["seed"]) for m in meta["runs"]] == [("SB-MPK", 0), ("SB-CF-187", 1)]
     assert meta["reused"][0]["from"] == "marrow_indent_old.csv" and meta["reused"][0]["seed"] == 0
     runs = tmp_path / "marrow_runs_new"
-    assert json.loads((runs / "sharp_SB-MPK_0_4_s0.json").read_text())["material"] == "SB-MPK"
+    record = json.loads((runs / "sharp_SB-MPK_0_4_s0.json").read_text())
+    assert record["material"] == "SB-MPK"
+    assert record["snapshots"][0]["plastic_strain"][-2:] == [0.1, 0.2]   # which points failed
+    assert record["snapshots"][0]["density_kg_m3"][0] == 312.0
     assert (runs / "flat_0.5_4_s0.json").exists()                      # the copied record
     spread = ms.read_csv(tmp_path / "marrow_indent_new_spread.csv")
     assert {(r["material"], r["seeds"]) for r in spread if r["tip"] == "flat"} == {("SB-CF-187", "2")}
