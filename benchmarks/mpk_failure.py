@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.marrow_study import read_csv, write_csv
+from benchmarks.results_csv import save_figure
 from solver.materials.layout import S_FAILED
 from solver.materials.library import _preset_tables
 from solver.sph import drivers
@@ -111,12 +112,7 @@ def figure(records: list[dict], path: Path) -> None:
         axes[0][j].set_ylabel("indenter force (N)")
         axes[1][j].set_ylabel("failed share of the particles (-)")
         axes[1][j].set_xlabel("time over the run's duration (-)")
-        for ax in axes[:, j]:
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, axes, path)
 
 
 def main(argv=None) -> int:

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from benchmarks.marrow_study import read_csv, row_material, write_csv
+from benchmarks.results_csv import save_figure
 from solver.materials.library import _preset_tables, preset
 
 OUT = Path(__file__).parent / "results"
@@ -87,11 +88,7 @@ def figure(rows: list[dict], path: Path) -> None:
         axes[1][j].set_ylabel("peak force / E (N/MPa)")
         for ax in axes[:, j]:
             ax.set_xlabel("bone mineral density, BMD (g/cc)")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, axes, path)
 
 
 def main(argv=None) -> int:

@@ -1,6 +1,6 @@
 """The benchmarks' result tables: one CSV per run of a script, its first line a comment
 saying which command made it and what the units are, then a header row and the rows
-(the keys of the first row name the columns)."""
+(the keys of the first row name the columns); and the figures beside them."""
 from __future__ import annotations
 
 import csv
@@ -25,3 +25,16 @@ def print_json(obj: dict, path: Path | None = None) -> str:
         Path(path).write_text(text)
     print(text)
     return text
+
+
+def save_figure(fig, axes, path: Path) -> Path:
+    """Grid and legend on every panel of `axes` (a 2-D array), then the figure laid out,
+    written to `path` at 120 dpi and closed; returns the path."""
+    import matplotlib.pyplot as plt
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
