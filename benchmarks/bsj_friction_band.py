@@ -132,7 +132,10 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
     followed in trust-region steps). Displacement control on SI, so where the rig's
     force control snaps through, this path passes the snap's force drop; the figures
     at 1-4 kN (first reached on the loading branch) are read as the rig run's are.
-    Writes `out` (JSON, the sph_study fields that apply) and returns it as a dict."""
+    Writes `out` (JSON, the sph_study fields that apply) and returns it as a dict; its
+    `curve` holds every SI step from the first at the pre-load's 10 N on: the SI axis's
+    descent (mm) and the cage's (`subsidence_mm`), both from that step, Fz (N) and the
+    cage's rotation into the 20 PCF foam (deg)."""
     from rig.fixtures import coupling
     from rig.config import load_config
     from solver.codes import S_CAGE
@@ -145,7 +148,7 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
     foam = sp.foam
     pose = np.zeros(6)
     ref = None
-    fz, cage = [], []
+    fz, cage, si = [], [], []
     t0 = time.perf_counter()
     preload_n = 10.0
     k = 0
@@ -162,6 +165,7 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
         if ref is not None:
             fz.append(float(w[2]))
             cage.append(c)
+            si.append(float(pose[2]))
         if w[2] >= a.peak_n:
             break
         if k % 100 == 0:
@@ -173,6 +177,7 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
     cage = np.array(cage)
     sub = -(cage[:, 2] - ref[2]) * 1e3
     rot = np.degrees((cage[:, 4] - ref[4]) * foam.weak_side)
+    si_mm = -(np.array(si) - si[0]) * 1e3
     steep, rev = sph_study.steepening(fz, rot)
     res = {"command": "benchmarks/bsj_friction_band.py --held: " + " ".join(study_argv),
            "at": sph_study.at_forces(fz, sub, rot), "rotation_steepens_at_n": steep,
@@ -181,8 +186,8 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
                                                  "resolves": len(foam.records),
                                                  "particles": foam.particles},
            "sph_wall_s": foam.wall_s, "wall_s": time.perf_counter() - t0, "dz_m": dz_m,
-           "curve": {"fz_n": fz.tolist(), "subsidence_mm": sub.tolist(),
-                     "rotation_deg": rot.tolist()},
+           "curve": {"si_descent_mm": si_mm.tolist(), "fz_n": fz.tolist(),
+                     "subsidence_mm": sub.tolist(), "rotation_deg": rot.tolist()},
            "joint": sph_study.joint_of("bsj", joint), "code": sph_study.code_version()}
     out.write_text(json.dumps(res, indent=1, default=float))
     return res
