@@ -61,3 +61,37 @@ def test_a_tiny_band_runs_as_a_user_runs_it(tmp_path):
     assert float(held["axial_subsidence_mm"]) == pytest.approx(float(bsj["axial_subsidence_mm"]),
                                                                 rel=0.10)
     assert len(list((tmp_path / "sph_band_6").glob("*.json"))) == 3
+
+
+@pytest.mark.parametrize("args, flag, says", [
+    (("--resolutions", "8,7.5"), "--resolutions 7.5", "whole particles per edge"),
+    (("--resolutions", "2"), "--resolutions 2", "resolution"),
+    (("--peak-n", "-5"), "--peak-n -5", "> 0 N"),
+])
+def test_bad_held_convergence_input_is_named_before_any_run(args, flag, says, tmp_path):
+    r = script("bsj_held_convergence.py", *args, "--out-dir", str(tmp_path))
+    assert r.returncode == 2 and flag in r.stderr and says in r.stderr, r.stderr
+    assert not list(tmp_path.iterdir())                 # nothing was run or written
+
+
+def test_held_convergence_summary_with_no_run_says_so(tmp_path):
+    r = script("bsj_held_convergence.py", "--summary-only", "--resolutions", "8",
+               "--out-dir", str(tmp_path))
+    assert r.returncode == 1 and "nothing to draw" in r.stderr, r.stderr
+    assert not (tmp_path / "bsj_held_convergence.csv").exists()
+
+
+def test_the_collapse_is_the_deepest_fall_below_the_running_peak():
+    """A displacement-controlled curve rising to 2.5 kN at 1.0 mm, falling to 1.6 kN at
+    1.2 mm (the foam's collapse) after a 50 N wobble earlier, then rising to 4 kN: the
+    collapse is the 2.5 kN peak and its 0.9 kN fall, not the wobble, and the tilt read
+    at a descent is the first sample at or past it."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bsj_held_convergence import collapse, first_reached
+    sub = [0.0, 0.3, 0.5, 0.6, 1.0, 1.1, 1.2, 1.6, 2.2]
+    fz = [0.0, 1000.0, 950.0, 1200.0, 2500.0, 2000.0, 1600.0, 2600.0, 4000.0]
+    c = collapse(fz, sub)
+    assert (c["peak_n"], c["peak_descent_mm"]) == (2500.0, 1.0)
+    assert (c["valley_n"], c["valley_descent_mm"], c["fall_n"]) == (1600.0, 1.2, 900.0)
+    assert first_reached(sub, 1.05) == 5 and first_reached(fz, 4000.0) == 8
+    assert first_reached(fz, 4000.1) is None
