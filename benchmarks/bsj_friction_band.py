@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -135,7 +136,8 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
     Writes `out` (JSON, the sph_study fields that apply) and returns it as a dict; its
     `curve` holds every SI step from the first at the pre-load's 10 N on: the SI axis's
     descent (mm) and the cage's (`subsidence_mm`), both from that step, Fz (N) and the
-    cage's rotation into the 20 PCF foam (deg)."""
+    cage's rotation into the 20 PCF foam (deg). Ctrl-C or SIGTERM ends the path where it
+    is and writes what it has (`summary.exit_status` "stopped", with the SI pose)."""
     from rig.fixtures import coupling
     from rig.config import load_config
     from solver.codes import S_CAGE
@@ -152,36 +154,52 @@ def held_path(study_argv: list[str], out: Path, dz_m: float = 4e-6) -> dict:
     t0 = time.perf_counter()
     preload_n = 10.0
     k = 0
-    while True:
-        k += 1
-        for _ in range(100):                # the same pose until no re-solve is asked
-            n = len(foam.records)
-            w = sp.respond(pose)
-            if len(foam.records) == n:
+    stopped = None
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        while True:
+            k += 1
+            for _ in range(100):                # the same pose until no re-solve is asked
+                n = len(foam.records)
+                w = sp.respond(pose)
+                if len(foam.records) == n:
+                    break
+            c = sp.arrays[S_CAGE:S_CAGE + 6].copy()
+            if ref is None and w[2] >= preload_n:
+                ref = c
+            if ref is not None:
+                fz.append(float(w[2]))
+                cage.append(c)
+                si.append(float(pose[2]))
+            if w[2] >= a.peak_n:
                 break
-        c = sp.arrays[S_CAGE:S_CAGE + 6].copy()
-        if ref is None and w[2] >= preload_n:
-            ref = c
-        if ref is not None:
-            fz.append(float(w[2]))
-            cage.append(c)
-            si.append(float(pose[2]))
-        if w[2] >= a.peak_n:
-            break
-        if k % 100 == 0:
-            print(f"held: z {pose[2] * 1e3:.3f} mm Fz {w[2]:.0f} N resolves {len(foam.records)} "
-                  f"steps {foam.sph_steps} wall {time.perf_counter() - t0:.0f} s",
-                  file=sys.stderr, flush=True)
-        pose[2] -= dz_m
-    fz = np.array(fz)
-    cage = np.array(cage)
+            if k % 100 == 0:
+                print(f"held: z {pose[2] * 1e3:.3f} mm Fz {w[2]:.0f} N resolves "
+                      f"{len(foam.records)} steps {foam.sph_steps} wall "
+                      f"{time.perf_counter() - t0:.0f} s",
+                      file=sys.stderr, flush=True)
+            pose[2] -= dz_m
+    except KeyboardInterrupt as exc:          # Ctrl-C or SIGTERM: keep the curve so far
+        stopped = f"{exc or 'SIGINT'} received at SI {pose[2] * 1e3:.3f} mm"
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if not fz:
+        raise SystemExit(f"held: {stopped} before the pre-load: nothing written")
+    m = min(len(fz), len(cage), len(si))       # a stop between the three appends
+    fz = np.array(fz[:m])
+    cage = np.array(cage[:m])
+    si = si[:m]
     sub = -(cage[:, 2] - ref[2]) * 1e3
     rot = np.degrees((cage[:, 4] - ref[4]) * foam.weak_side)
     si_mm = -(np.array(si) - si[0]) * 1e3
     steep, rev = sph_study.steepening(fz, rot)
     res = {"command": "benchmarks/bsj_friction_band.py --held: " + " ".join(study_argv),
            "at": sph_study.at_forces(fz, sub, rot), "rotation_steepens_at_n": steep,
-           "rotation_reverses": rev, "summary": {"exit_status": "success",
+           "rotation_reverses": rev, "summary": {"exit_status": "stopped" if stopped else "success",
+                                                 "reason": stopped,
                                                  "sph_steps": foam.sph_steps,
                                                  "resolves": len(foam.records),
                                                  "particles": foam.particles},

@@ -10,13 +10,14 @@ Fz reaches the peak), its JSON kept as <out>/held_<N>.json with the whole curve.
         [--peak-n 4000] [--reuse] [--summary-only] [--out-dir DIR]
 
 `--reuse` takes a resolution's JSON when it is there; `--summary-only` runs nothing and
-draws the resolutions whose JSON is there. Writes <out>/bsj_held_convergence.csv (one
+draws the resolutions whose JSON is there. Ctrl-C or SIGTERM stops the running path with
+its curve so far written (`exit_status` "stopped"), runs no further one, and draws. Writes <out>/bsj_held_convergence.csv (one
 row a resolution: the collapse, i.e. the deepest fall of Fz below its running peak, with
 the peak's force and cage descent; the tilt at 1-4 kN first reached and at fixed cage
 descents) and the figure docs/bsj_held_convergence.png (with --out-dir: beside the CSV):
 Fz and rotation against the cage's descent, rotation against Fz, one line a resolution;
-where the rig's force-controlled run of the same case is in sph_band_<N>/, it is drawn
-dashed in the same colour.
+where the rig's force-controlled run of the same case is there (sph_band_<N>/ or
+RIG_RUNS), it is drawn dashed in the same colour.
 """
 from __future__ import annotations
 
@@ -40,6 +41,9 @@ RESOLUTIONS = (8, 12, 16, 20)
 #: collapse (the rig runs' 4 kN subsidence is 2.06-2.34 mm).
 DESCENTS_MM = (0.5, 1.0, 1.5, 2.0)
 FORCES_N = (1000.0, 2000.0, 3000.0, 4000.0)
+#: The rig's force-controlled BSJ runs (mu_j 0.08, implant) where no sph_band_<N>/ has
+#: one: the convergence study's (README, "BSJ's tilt ... 8 / 12 / 16 / 20 / 24 per edge").
+RIG_RUNS = {20: "sph_bsj_20_s7.json", 24: "sph_bsj_24_s8.json"}
 
 
 def first_reached(x, level: float) -> int | None:
@@ -65,6 +69,7 @@ def summary_row(res: int, d: dict) -> dict:
     fz, sub, rot = (np.asarray(cu[k]) for k in ("fz_n", "subsidence_mm", "rotation_deg"))
     c = collapse(fz, sub)
     row = {"resolution": res, "particles": d["summary"]["particles"],
+           "exit_status": d["summary"]["exit_status"],
            "collapse_peak_kn": round(c["peak_n"] / 1e3, 4),
            "collapse_peak_descent_mm": round(c["peak_descent_mm"], 4),
            "collapse_valley_kn": round(c["valley_n"] / 1e3, 4),
@@ -95,6 +100,8 @@ def figure(done, png: Path, folder: Path) -> None:
         axes[1].plot(z, r, color=col, lw=1.4, label=lab)
         axes[2].plot(f, r, color=col, lw=1.4, label=lab)
         rig = folder / f"sph_band_{res}" / f"bsj_mu{DEFAULT_FRICTION:.2f}_implant.json"
+        if not rig.exists() and res in RIG_RUNS:
+            rig = folder / RIG_RUNS[res]
         if rig.exists():
             rc = json.loads(rig.read_text())["curve"]
             rf = np.asarray(rc["fz_n"]) / 1e3
@@ -126,8 +133,8 @@ def main(argv=None) -> int:
     ap.add_argument("--reuse", action="store_true", help="take a resolution's JSON when there")
     ap.add_argument("--summary-only", action="store_true",
                     help="run nothing; draw and tabulate the JSONs that are there")
-    ap.add_argument("--out-dir", default=None, help="JSONs, CSV and figure here "
-                    "(benchmarks/results/bsj_held_convergence/; the figure in docs/)")
+    ap.add_argument("--out-dir", default=None, help="CSV and figure here, the runs in its "
+                    "bsj_held_convergence/ (benchmarks/results, the figure in docs/)")
     a = ap.parse_args(argv)
     res_list = []
     for r in a.resolutions:
@@ -143,14 +150,15 @@ def main(argv=None) -> int:
     folder = Path(a.out_dir) if a.out_dir else ROOT / "benchmarks" / "results"
     runs = folder / "bsj_held_convergence"
     runs.mkdir(parents=True, exist_ok=True)
-    done = []
+    done, stopped = [], False
     for res in res_list:
         path = runs / f"held_{res}.json"
-        if not a.summary_only and not (a.reuse and path.exists()):
+        if not (a.summary_only or stopped or (a.reuse and path.exists())):
             print(f"held: {res} per edge ...", file=sys.stderr, flush=True)
-            held_path(["bsj", str(res), "--no-return", "--peak-n", f"{a.peak_n:g}",
-                       "--joint-friction", f"{DEFAULT_FRICTION:g}", "--joint-position",
-                       "implant"], path)
+            d = held_path(["bsj", str(res), "--no-return", "--peak-n", f"{a.peak_n:g}",
+                           "--joint-friction", f"{DEFAULT_FRICTION:g}", "--joint-position",
+                           "implant"], path)
+            stopped = d["summary"]["exit_status"] == "stopped"   # no further resolution
         if path.exists():
             done.append((res, json.loads(path.read_text())))
     if not done:
