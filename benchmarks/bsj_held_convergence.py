@@ -11,8 +11,9 @@ Fz reaches the peak), its JSON kept as <out>/held_<N>.json with the whole curve.
 
 `--reuse` takes a resolution's JSON when it is there; `--summary-only` runs nothing and
 draws the resolutions whose JSON is there. Ctrl-C or SIGTERM stops the running path with
-its curve so far written (`exit_status` "stopped"), runs no further one, and draws. Writes <out>/bsj_held_convergence.csv (one
-row a resolution: the collapse, i.e. the deepest fall of Fz below its running peak, with
+its curve so far written (`exit_status` "stopped"), runs no further one, and draws.
+
+Writes <out>/bsj_held_convergence.csv (one row a resolution: the collapse, i.e. the deepest fall of Fz below its running peak, with
 the peak's force and cage descent; the tilt at 1-4 kN first reached and at fixed cage
 descents) and the figure docs/bsj_held_convergence.png (with --out-dir: beside the CSV):
 Fz and rotation against the cage's descent, rotation against Fz, one line a resolution;
@@ -70,11 +71,13 @@ def summary_row(res: int, d: dict) -> dict:
     c = collapse(fz, sub)
     row = {"resolution": res, "particles": d["summary"]["particles"],
            "exit_status": d["summary"]["exit_status"],
-           "collapse_peak_kn": round(c["peak_n"] / 1e3, 4),
-           "collapse_peak_descent_mm": round(c["peak_descent_mm"], 4),
-           "collapse_valley_kn": round(c["valley_n"] / 1e3, 4),
-           "collapse_valley_descent_mm": round(c["valley_descent_mm"], 4),
-           "collapse_fall_kn": round(c["fall_n"] / 1e3, 4)}
+           "collapse_peak_kn": c["peak_n"] / 1e3,
+           "collapse_peak_descent_mm": c["peak_descent_mm"],
+           "collapse_valley_kn": c["valley_n"] / 1e3,
+           "collapse_valley_descent_mm": c["valley_descent_mm"],
+           "collapse_fall_kn": c["fall_n"] / 1e3}
+    for k in [k for k in row if k.startswith("collapse_")]:   # blank where Fz never fell
+        row[k] = round(row[k], 4) if c["fall_n"] > 0.0 else ""
     for f in FORCES_N:
         k = first_reached(fz, f)
         row[f"subsidence_at_{f / 1e3:g}kn_mm"] = "" if k is None else round(float(sub[k]), 4)
