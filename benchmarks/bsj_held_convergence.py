@@ -14,11 +14,12 @@ draws the resolutions whose JSON is there. Ctrl-C or SIGTERM stops the running p
 its curve so far written (`exit_status` "stopped"), runs no further one, and draws.
 
 Writes <out>/bsj_held_convergence.csv (one row a resolution: the collapse, i.e. the
-deepest fall of Fz below its running peak, with the peak's force and cage descent;
-the tilt at 1-4 kN first reached and at fixed cage descents) and the figure docs/bsj_held_convergence.png (with --out-dir: beside the CSV):
-Fz and rotation against the cage's descent, rotation against Fz, one line a resolution;
-where the rig's force-controlled run of the same case is there (sph_band_<N>/ or
-RIG_RUNS), it is drawn dashed in the same colour.
+deepest fall of Fz below its running peak, with the peak's force and cage descent; the
+tilt at 1-4 kN first reached and at fixed cage descents) and the figure
+docs/bsj_held_convergence.png (with --out-dir: beside the CSV): Fz and rotation against
+the cage's descent, rotation against Fz, one line a resolution; where the rig's
+force-controlled run of the same case is there (sph_band_<N>/ or RIG_RUNS), it is drawn
+dashed in the same colour.
 """
 from __future__ import annotations
 
