@@ -65,6 +65,14 @@ def offaxis_max(rec: np.ndarray) -> dict:
     return {key: float(np.max(np.abs(rec[:, _I[c]]))) for key, c in OFFAXIS_COLUMNS}
 
 
+def weak_side_of(start: dict) -> int:
+    """The side of the weaker foam half (-1: x < 0, +1: x > 0) from a run's start
+    document (the run engine's `weak_side`, the rig's answer). Not the specimen's own
+    description: the SPH options write theirs as "-x" / "+x", and the macro-element has
+    none."""
+    return int(start.get("weak_side", -1))
+
+
 def summarize(col: Collector, weak_side: int, reference_cage: np.ndarray | None = None) -> dict:
     """The run summary (edge units labelled) from a Collector."""
     rec = col.recorded()

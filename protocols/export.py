@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from protocols.analysis import Collector, summarize
+from protocols.analysis import Collector, summarize, weak_side_of
 from protocols.recording import column_info, documents, metadata, open_run, run_status
 
 SUMMARY_FIELDS = ("file", "sample_id", "setup", "specimen", "material", "exit_status", "reason",
@@ -63,7 +63,7 @@ def summary_row(path) -> dict:
         status = run_status(f)
     ref = snaps.get("reference", {}).get("cage_pose")
     spec = meta.get("specimen", {})
-    weak = int(spec.get("weak_side", -1)) if isinstance(spec, dict) else -1
+    weak = weak_side_of(meta)
     s = summarize(col, weak, None if ref is None else np.asarray(ref))
     off = s["offaxis_max"]
     return {"file": str(path), "sample_id": meta.get("sample_id", ""),

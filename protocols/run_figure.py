@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from protocols.analysis import weak_side_of
 from protocols.run_engine import COLUMNS
 from protocols.run_plots import curves_from_rows
 
@@ -33,7 +34,7 @@ def plot_run(col, summary: dict, path) -> Path:
     import matplotlib.pyplot as plt
 
     ref = np.asarray(col.snapshots.get("reference", {}).get("cage_pose", np.zeros(6)), float)
-    weak_side = int(col.start.get("specimen", {}).get("weak_side", -1))
+    weak_side = weak_side_of(col.start)
     title = (f"{summary['setup'].upper()} - {summary['specimen']} specimen, "
              f"{summary['material']}, sample {summary.get('sample_id', '')}: "
              f"{summary['exit_status']}")

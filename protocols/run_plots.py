@@ -20,6 +20,7 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from protocols.analysis import weak_side_of  # noqa: E402
 from protocols.recording import documents, metadata, open_run  # noqa: E402
 from protocols.run_engine import COLUMNS  # noqa: E402
 
@@ -68,7 +69,7 @@ def curves_from_file(path, source: str = "auto") -> RunCurves:
         raise ValueError(f"{path}: no tracker frames recorded (use the cage pose)")
     setup = meta.get("setup", "")
     label = f"{setup.upper()} {meta.get('sample_id', '')}".strip()
-    weak = int(meta.get("weak_side", -1))
+    weak = weak_side_of(meta)
     keep = (rec[:, 0] >= t0) & (rec[:, 0] < t1)
     rows = rec[keep]
     c = curves_from_rows(rows, snaps.get("reference", {}).get("cage_pose"), weak, label, setup)

@@ -1,4 +1,6 @@
 """The SPH specimen behind the seam: tangent proxy, re-solves, failures, and the rig runs."""
+import csv
+import json
 import subprocess
 import sys
 
@@ -301,3 +303,25 @@ def test_the_force_region_floor_widens_only_the_region_not_the_answer():
     for sp, resolves in ((a, 2), (b, 1)):
         sp.respond(deeper)
         assert len(sp.foam.records) == resolves
+
+
+def test_an_sph_run_plots_and_exports_as_any_other_run(tmp_path):
+    """`run --specimen sph --out --plot`, then `export`, as a user runs them. The SPH
+    options name the weak half "-x", where the rig's start document holds the side as
+    -1; the figure and the export read that one (both used to stop with "invalid
+    literal for int()" after a completed SPH run). The export's summary is the run's
+    own (the same recorded rows through the same analysis: equal to print precision),
+    and the FC cage tilts into the weak half (rotation > 0; 0.13 deg at 300 N)."""
+    h5, png, out = tmp_path / "fc.h5", tmp_path / "fc.png", tmp_path / "csv"
+    r = cli("run", "fc", "--specimen", "sph", "--resolution", "6", "--peak-n", "300",
+            "--speedup", "10", "--out", str(h5), "--plot", str(png), "--json")
+    assert r.returncode == 0, r.stderr
+    run = json.loads(r.stdout)
+    assert png.stat().st_size > 10_000 and run["rotation_deg"] > 0.0
+    e = cli("export", str(h5), "--csv", str(out))
+    assert e.returncode == 0, e.stderr
+    with open(out / "fc_summary.csv") as f:
+        row = next(csv.DictReader(f))
+    assert row["specimen"] == "sph" and row["exit_status"] == "success"
+    assert float(row["rotation_deg"]) == pytest.approx(run["rotation_deg"], rel=1e-5)
+    assert float(row["axial_subsidence_mm"]) == pytest.approx(run["axial_subsidence_mm"], rel=1e-5)
